@@ -1,0 +1,1 @@
+//! Benchmark crate: the benchmarks live in `benches/`; this library is empty.

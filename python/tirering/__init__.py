@@ -1,0 +1,38 @@
+"""tirering: spindle force variations of a non-uniform rolling tire from a
+flexible–rigid ring model (Rust core, Python front end).
+
+Quick use::
+
+    import tirering as tr
+    tire = tr.Tire.paper_205_55r16()
+    tr.natural_frequencies(tire)
+    c = tr.solve_contact(tire, load=4000.0, omega=0.0)
+"""
+
+from .contact import ContactResult, load_deflection, solve_contact
+from .errors import ConvergenceError, ParameterError
+from .modal import (
+    flexibility_matrix,
+    modal_block,
+    modal_coefficients,
+    natural_frequencies,
+    point_load_stiffness,
+)
+from .tire import FIELD_DOCS, Tire
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FIELD_DOCS",
+    "ContactResult",
+    "ConvergenceError",
+    "ParameterError",
+    "Tire",
+    "flexibility_matrix",
+    "load_deflection",
+    "modal_block",
+    "modal_coefficients",
+    "natural_frequencies",
+    "point_load_stiffness",
+    "solve_contact",
+]

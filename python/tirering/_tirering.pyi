@@ -1,0 +1,61 @@
+"""Type stubs of the compiled core ``tirering._tirering`` (hand-written)."""
+
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+class ParameterError(ValueError):
+    """A parameter is out of its allowed range; `.parameter` names it, `.allowed` the range."""
+
+class ConvergenceError(RuntimeError):
+    """An iteration did not converge; `.iterations` and `.residual` say how far it got."""
+
+__all__ = [
+    "ParameterError",
+    "ConvergenceError",
+    "CORE_ERROR_VARIANTS",
+    "validate_tire",
+    "paper_tire",
+    "modal_coefficients",
+    "wave_frequencies",
+    "modal_block",
+    "flexibility_matrix",
+    "solve_contact",
+    "_raise_core_error",
+]
+
+CORE_ERROR_VARIANTS: Final[list[str]]
+
+def validate_tire(tire: Any) -> None: ...
+def paper_tire() -> dict[str, float]: ...
+def modal_coefficients(tire: Any, n_max: int, omega: float) -> dict[str, npt.NDArray[Any]]: ...
+def wave_frequencies(tire: Any, n_max: int, omega: float) -> dict[str, npt.NDArray[Any]]: ...
+def modal_block(
+    tire: Any, omega: float, delta: float, n_min: int, n_max: int
+) -> npt.NDArray[np.float64]: ...
+def flexibility_matrix(
+    tire: Any,
+    omega: float,
+    n_min: int = 0,
+    n_max: int = 100,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def solve_contact(
+    tire: Any,
+    *,
+    load: float | None = None,
+    loaded_radius: float | None = None,
+    omega: float | None = None,
+    speed: float | None = None,
+    effective_radius: float | None = None,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    n_max: int = 100,
+    tread_moment: bool = True,
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+    method: str = "newton",
+) -> dict[str, Any]: ...
+def _raise_core_error(kind: str) -> None: ...

@@ -1,0 +1,188 @@
+"""Flat-road contact of the flexible ring (SPEC §4): contact solve and load–deflection table."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import _tirering
+from .errors import parameter_error
+from .tire import Tire
+
+KMH = 1.0 / 3.6
+
+
+@dataclass(frozen=True)
+class ContactResult:
+    """A converged contact solution. Resultants in ISO 8855 axes: ``fz`` up (the
+    load), ``fx`` forward (rolling resistance gives fx < 0), ``my`` about +Y (the
+    forward-spin sense) about the ring centre. Node arrays run over the window
+    angles ``phi`` (rad, leading edge at phi < 0)."""
+
+    fz: float
+    fx: float
+    my: float
+    omega: float
+    deflection: float
+    loaded_radius: float
+    effective_radius: float
+    contact_length: float
+    phi_entry: float
+    phi_exit: float
+    entry_shear: float
+    iterations: int
+    total_iterations: int
+    residual: float
+    ds: float
+    width: float
+    phi: np.ndarray
+    line_load: np.ndarray
+    u_b: np.ndarray
+    v_b: np.ndarray
+    beta: np.ndarray
+    u_s: np.ndarray
+    v_s: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    active: np.ndarray
+
+    @property
+    def x(self) -> np.ndarray:
+        """Position of each node's stuck tip on the road, R_e phi (m, model x: rearward +)."""
+        return self.effective_radius * self.phi
+
+    @property
+    def pressure(self) -> np.ndarray:
+        """Contact pressure, line load / ring width (Pa)."""
+        return self.line_load / self.width
+
+    @property
+    def pressure_centre(self) -> float:
+        """Load-weighted mean node angle (rad); < 0 means shifted to the leading edge."""
+        return float(np.sum(self.phi * self.line_load) / np.sum(self.line_load))
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per node: phi, x, line_load, pressure, displacements, tread forces, active."""
+        return pd.DataFrame(
+            {
+                "phi": self.phi,
+                "x": self.x,
+                "line_load": self.line_load,
+                "pressure": self.pressure,
+                "u_b": self.u_b,
+                "v_b": self.v_b,
+                "beta": self.beta,
+                "u_s": self.u_s,
+                "v_s": self.v_s,
+                "f_n": self.f_n,
+                "f_t": self.f_t,
+                "active": self.active,
+            }
+        )
+
+
+def _real(name: str, value: Any, allowed: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise parameter_error(name, value, allowed)
+    return float(value)
+
+
+def solve_contact(
+    tire: Tire,
+    load: float | None = None,
+    *,
+    loaded_radius: float | None = None,
+    omega: float | None = None,
+    speed_kmh: float | None = None,
+    effective_radius: float | None = None,
+    n_max: int = 100,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    tread_moment: bool = True,
+    method: str = "newton",
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+) -> ContactResult:
+    """Contact of the standalone ring (rim fixed, modes n >= 0) with a flat road.
+
+    Give ``load`` (N; load control) or ``loaded_radius`` (m; displacement control), and
+    the spin as ``omega`` (rad/s, default 0) or ``speed_kmh`` (omega = V / R_e solved as
+    a fixed point). R_e is solved so that the tread enters the contact unsheared,
+    unless ``effective_radius`` prescribes it. ``node_spacing`` is the largest arc
+    length R dphi between nodes (m, <= 0.005), ``window`` the half-width of the node
+    window (rad). ``method="substitution"`` runs plain substitution, which diverges for
+    realistic tread stiffness (kept to show it). Raises ParameterError for bad input
+    (including loads that lift off or bottom out the tread) and ConvergenceError.
+    """
+    kwargs: dict[str, Any] = {}
+    if load is not None:
+        kwargs["load"] = _real("load", load, "finite and > 0 N")
+    if loaded_radius is not None:
+        kwargs["loaded_radius"] = _real("loaded_radius", loaded_radius, "finite and > 0 m")
+    if omega is not None and speed_kmh is not None:
+        raise parameter_error("speed_kmh", speed_kmh, "not together with omega")
+    if omega is not None:
+        kwargs["omega"] = _real("omega", omega, "finite and >= 0 rad/s")
+    if speed_kmh is not None:
+        kwargs["speed"] = _real("speed_kmh", speed_kmh, "finite and > 0 km/h") * KMH
+    if effective_radius is not None:
+        kwargs["effective_radius"] = _real("effective_radius", effective_radius, "finite and > 0 m")
+    if isinstance(n_max, bool) or not isinstance(n_max, int) or n_max < 0:
+        raise parameter_error("n_max", n_max, "an integer >= 8")
+    if (
+        isinstance(max_iterations, bool)
+        or not isinstance(max_iterations, int)
+        or max_iterations < 1
+    ):
+        raise parameter_error("max_iterations", max_iterations, "an integer >= 1")
+    d = _tirering.solve_contact(
+        tire,
+        window=_real("window", window, "0 < window <= pi/2 rad"),
+        node_spacing=_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        n_max=n_max,
+        tread_moment=bool(tread_moment),
+        tol=_real("tol", tol, "finite and > 0"),
+        max_iterations=max_iterations,
+        method=method,
+        **kwargs,
+    )
+    return ContactResult(width=tire.b, **d)
+
+
+def load_deflection(
+    tire: Tire,
+    loads: Iterable[float] = (1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0),
+    *,
+    omega: float = 0.0,
+    step: float = 1e-5,
+    **options: Any,
+) -> pd.DataFrame:
+    """Load–deflection table of the standalone ring on a flat road.
+
+    Columns: load (N), deflection (m), loaded_radius, effective_radius, contact_length
+    (m), secant_stiffness = load/deflection and tangent_stiffness = dFz/d(deflection)
+    (N/m, central difference of two displacement-controlled solves at +/- ``step``),
+    iterations (Newton iterations of the final solve)."""
+    rows = []
+    for load in loads:
+        c = solve_contact(tire, load, omega=omega, **options)
+        up = solve_contact(tire, loaded_radius=c.loaded_radius + step, omega=omega, **options)
+        down = solve_contact(tire, loaded_radius=c.loaded_radius - step, omega=omega, **options)
+        rows.append(
+            {
+                "load": float(load),
+                "deflection": c.deflection,
+                "loaded_radius": c.loaded_radius,
+                "effective_radius": c.effective_radius,
+                "contact_length": c.contact_length,
+                "secant_stiffness": c.fz / c.deflection,
+                "tangent_stiffness": (down.fz - up.fz) / (2.0 * step),
+                "iterations": c.iterations,
+            }
+        )
+    return pd.DataFrame(rows)

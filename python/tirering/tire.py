@@ -1,0 +1,156 @@
+"""Tire parameters (SPEC §2): the flexible-ring group and the rigid-ring group."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from . import _tirering
+from .errors import parameter_error
+
+#: Field name -> (unit, description), in declaration order.
+FIELD_DOCS: dict[str, tuple[str, str]] = {
+    "b": ("m", "ring width"),
+    "h": ("m", "ring thickness"),
+    "rho": ("kg/m^3", "effective density of the ring"),
+    "R": ("m", "mean radius of the ring reference line"),
+    "p0": ("Pa", "inflation pressure"),
+    "EI": ("N m^2", "in-plane bending stiffness"),
+    "k_u": ("N/m^2", "radial sidewall foundation stiffness per unit length"),
+    "k_v": ("N/m^2", "tangential sidewall foundation stiffness per unit length"),
+    "c_u": ("N s/m^2", "radial foundation damping"),
+    "c_v": ("N s/m^2", "tangential foundation damping"),
+    "h0": ("m", "tread thickness from the ring reference line"),
+    "k_tread_n": ("N/m^2", "tread normal stiffness per unit length k'_E"),
+    "k_tread_t": ("N/m^2", "tread tangential stiffness per unit length k'_G"),
+    "m_b": ("kg", "rigid ring (belt) mass"),
+    "k_bx": ("N/m", "rim-belt horizontal spring"),
+    "k_bz": ("N/m", "rim-belt vertical spring"),
+    "k_bt": ("N m/rad", "rim-belt torsional spring"),
+    "I_b": ("kg m^2", "belt polar moment of inertia"),
+    "zeta_bx": ("-", "damping ratio, horizontal rim-belt mode"),
+    "zeta_bz": ("-", "damping ratio, vertical rim-belt mode"),
+    "zeta_bt": ("-", "damping ratio, torsional rim-belt mode"),
+    "R_c": ("m", "rim radius of a counterbalance"),
+}
+
+
+@dataclass(frozen=True)
+class Tire:
+    """Parameters of one tire, SI units (see ``FIELD_DOCS`` for each unit).
+
+    Validated on construction by the core: every value finite; ``c_u, c_v, zeta_*,
+    EI, p0, k_u, k_v`` may be zero, all others must be > 0; ``h0 < R`` and ``h < R``.
+    Use :meth:`paper_205_55r16` for the paper's tire and :meth:`replace` to vary it.
+    """
+
+    b: float
+    h: float
+    rho: float
+    R: float
+    p0: float
+    EI: float
+    k_u: float
+    k_v: float
+    c_u: float
+    c_v: float
+    h0: float
+    k_tread_n: float
+    k_tread_t: float
+    m_b: float
+    k_bx: float
+    k_bz: float
+    k_bt: float
+    I_b: float
+    zeta_bx: float
+    zeta_bz: float
+    zeta_bt: float
+    R_c: float
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "name":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise parameter_error(f.name, value, "a real number")
+            object.__setattr__(self, f.name, float(value))
+        _tirering.validate_tire(self)
+
+    @classmethod
+    def paper_205_55r16(cls) -> Tire:
+        """The paper's 205/55R16 tire (SPEC §2; k'_E = k_Es/h0, k'_G = k_Gs/h0)."""
+        return cls(**_tirering.paper_tire(), name="paper 205/55R16")
+
+    def replace(self, **changes: Any) -> Tire:
+        """A copy with some fields changed (validated like a new tire)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            name = sorted(unknown)[0]
+            raise parameter_error(name, changes[name], f"one of the Tire fields {list(FIELD_DOCS)}")
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def rho_a(self) -> float:
+        """Mass per unit circumferential length rho b h (kg/m)."""
+        return self.rho * self.b * self.h
+
+    @property
+    def free_radius(self) -> float:
+        """Unloaded outer radius R + h0 (m)."""
+        return self.R + self.h0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Field name -> value, including ``name``."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Tire:
+        """Build from a mapping with every field (``name`` optional); unknown keys are errors."""
+        known = {f.name for f in fields(cls)}
+        for key in data:
+            if key not in known:
+                raise parameter_error(key, data[key], f"one of the Tire fields {list(FIELD_DOCS)}")
+        for key in FIELD_DOCS:
+            if key not in data:
+                raise parameter_error(key, None, "present (every Tire field is required)")
+        return cls(**dict(data))
+
+    def to_toml(self) -> str:
+        """TOML text with a ``[tire]`` table; floats written with full precision."""
+        lines = ["[tire]", f"name = {_toml_string(self.name)}"]
+        for key, (unit, doc) in FIELD_DOCS.items():
+            value = getattr(self, key)
+            lines.append(f"{key} = {value!r}  # {unit}: {doc}")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_toml(cls, source: str | Path) -> Tire:
+        """Read a tire from a TOML file path or TOML text with a ``[tire]`` table."""
+        text = Path(source).read_text() if isinstance(source, Path) or _is_path(source) else source
+        data = tomllib.loads(str(text))
+        if "tire" not in data:
+            raise parameter_error("tire", None, "a [tire] table in the TOML document")
+        return cls.from_dict(data["tire"])
+
+
+def _is_path(source: str) -> bool:
+    return "\n" not in source and "=" not in source and Path(source).exists()
+
+
+def _toml_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _check_finite(name: str, value: float, allowed: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise parameter_error(name, value, allowed)
+    if positive and value <= 0:
+        raise parameter_error(name, value, allowed)
+    return float(value)

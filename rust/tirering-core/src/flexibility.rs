@@ -1,0 +1,311 @@
+//! The steady-state flexibility kernel of the rotating ring (SPEC §3, paper eqs. 5–7).
+//!
+//! For loads fixed in space at nodes `phi_k`, the ring displacement at node `phi_j`
+//! is `U_j = sum_k T(phi_j - phi_k) Q_k` with `U = [u_b, v_b, beta]` and
+//! `Q = [Q_u, Q_v, Q_beta] = [F_r/R, F_t/R, M/R^2]`. `T` depends on the node pair
+//! only through `phi_j - phi_k`, so on a uniform grid it is block Toeplitz: the
+//! [`Kernel`] stores the `2N - 1` distinct 3x3 blocks, built in O(N * modes).
+
+use nalgebra::{DMatrix, Matrix3};
+
+use crate::error::{Error, Result};
+use crate::modal::{fixed_frame_stiffness, normalisation};
+use crate::params::Tire;
+
+/// Smallest n_max accepted (SPEC §8).
+pub const MIN_N_MAX: usize = 8;
+
+/// A uniform grid of spatial angles `phi_j = phi0 + j * dphi`, j = 0..len.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// First node (rad).
+    pub phi0: f64,
+    /// Node spacing (rad).
+    pub dphi: f64,
+    /// Number of nodes.
+    pub len: usize,
+}
+
+impl Grid {
+    /// The symmetric window `[-half_width, +half_width]` with the coarsest uniform
+    /// spacing whose arc length `R dphi` does not exceed `max_arc` (m).
+    pub fn window(half_width: f64, max_arc: f64, radius: f64) -> Result<Grid> {
+        if !(half_width.is_finite()
+            && half_width > 0.0
+            && half_width <= std::f64::consts::FRAC_PI_2)
+        {
+            return Err(Error::invalid(
+                "window",
+                half_width,
+                "0 < window <= pi/2 rad",
+            ));
+        }
+        if !(max_arc.is_finite() && max_arc > 0.0 && max_arc <= 5e-3) {
+            return Err(Error::invalid(
+                "node_spacing",
+                max_arc,
+                "0 < node_spacing <= 0.005 m",
+            ));
+        }
+        let intervals = (2.0 * half_width * radius / max_arc - 1e-9).ceil().max(2.0) as usize;
+        Ok(Grid {
+            phi0: -half_width,
+            dphi: 2.0 * half_width / intervals as f64,
+            len: intervals + 1,
+        })
+    }
+
+    /// Angle of node j (rad).
+    pub fn phi(&self, j: usize) -> f64 {
+        self.phi0 + j as f64 * self.dphi
+    }
+
+    /// All node angles.
+    pub fn angles(&self) -> Vec<f64> {
+        (0..self.len).map(|j| self.phi(j)).collect()
+    }
+}
+
+/// Per-mode amplitude `A_n = 1/(eps_n pi |D_n|)` and phase `chi_n`, for n in a range.
+#[derive(Debug, Clone)]
+struct ModalFactors {
+    n: Vec<f64>,
+    amp: Vec<f64>,
+    chi: Vec<f64>,
+}
+
+fn modal_factors(tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<ModalFactors> {
+    if n_max < MIN_N_MAX {
+        return Err(Error::invalid(
+            "n_max",
+            n_max as f64,
+            format!(">= {MIN_N_MAX}"),
+        ));
+    }
+    if n_min > n_max {
+        return Err(Error::invalid(
+            "n_min",
+            n_min as f64,
+            format!("0 <= n_min <= n_max = {n_max}"),
+        ));
+    }
+    if !(omega.is_finite() && omega >= 0.0) {
+        return Err(Error::invalid("omega", omega, "finite and >= 0 rad/s"));
+    }
+    let count = n_max - n_min + 1;
+    let mut f = ModalFactors {
+        n: Vec::with_capacity(count),
+        amp: Vec::with_capacity(count),
+        chi: Vec::with_capacity(count),
+    };
+    for n in n_min..=n_max {
+        let (k, c) = fixed_frame_stiffness(tire, n, omega);
+        if k.is_nan() || k <= 0.0 {
+            let name = if n == 0 { "k_v" } else { "k_u" };
+            let value = if n == 0 { tire.k_v } else { tire.k_u };
+            return Err(Error::invalid(
+                name,
+                value,
+                format!(
+                    "values that keep mode n = {n} statically stable (k_n = {k:e} must be > 0)"
+                ),
+            ));
+        }
+        f.n.push(n as f64);
+        f.amp.push(1.0 / (normalisation(n) * k.hypot(c)));
+        f.chi.push(c.atan2(k));
+    }
+    Ok(f)
+}
+
+fn block_from_factors(f: &ModalFactors, radius: f64, delta: f64) -> Matrix3<f64> {
+    let (mut uu, mut uv, mut ub) = (0.0, 0.0, 0.0);
+    let (mut vv, mut vb, mut vu) = (0.0, 0.0, 0.0);
+    let mut bb = 0.0;
+    for i in 0..f.n.len() {
+        let n = f.n[i];
+        let a = f.amp[i];
+        let (s, c) = (-n * delta + f.chi[i]).sin_cos();
+        let p = 1.0 - n * n;
+        let ac = a * c;
+        let as_ = a * s;
+        uu += n * n * ac;
+        uv -= n * as_;
+        ub -= n * p * as_;
+        vu += n * as_;
+        vv += ac;
+        vb += p * ac;
+        bb += p * p * ac;
+    }
+    // beta = sum (1 - n^2) v_n / R: its row is the v row weighted by (1 - n^2)/R,
+    // which for the u and v columns equals the v-row entries of the beta column.
+    Matrix3::new(
+        uu,
+        uv,
+        ub,
+        vu,
+        vv,
+        vb,
+        -ub / radius, // sum A n (1-n^2) sin(psi) / R
+        vb / radius,
+        bb / radius,
+    )
+}
+
+/// The 3x3 flexibility block `T(delta)` by the direct modal sum over
+/// `n_min..=n_max` (SPEC §3), `delta = phi_j - phi_k`.
+pub fn modal_block(
+    tire: &Tire,
+    omega: f64,
+    delta: f64,
+    n_min: usize,
+    n_max: usize,
+) -> Result<Matrix3<f64>> {
+    let f = modal_factors(tire, omega, n_min, n_max)?;
+    Ok(block_from_factors(&f, tire.r, delta))
+}
+
+/// The block-Toeplitz flexibility kernel of one (tire, omega, grid, mode range).
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    len: usize,
+    blocks: Vec<Matrix3<f64>>,
+    /// First mode included.
+    pub n_min: usize,
+    /// Last mode included.
+    pub n_max: usize,
+    /// Spin speed the kernel was built for (rad/s).
+    pub omega: f64,
+}
+
+impl Kernel {
+    /// Build the kernel: the `2 len - 1` blocks `T(d dphi)`, d = -(len-1)..=len-1.
+    pub fn build(
+        tire: &Tire,
+        omega: f64,
+        grid: &Grid,
+        n_min: usize,
+        n_max: usize,
+    ) -> Result<Kernel> {
+        let f = modal_factors(tire, omega, n_min, n_max)?;
+        let len = grid.len;
+        let blocks = (0..2 * len - 1)
+            .map(|i| {
+                let d = i as f64 - (len as f64 - 1.0);
+                block_from_factors(&f, tire.r, d * grid.dphi)
+            })
+            .collect();
+        Ok(Kernel {
+            len,
+            blocks,
+            n_min,
+            n_max,
+            omega,
+        })
+    }
+
+    /// Number of grid nodes.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True for an empty grid (never, for a kernel built from a [`Grid`]).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The block coupling the load at node k to the displacement at node j.
+    #[inline]
+    pub fn block(&self, j: usize, k: usize) -> &Matrix3<f64> {
+        &self.blocks[j + self.len - 1 - k]
+    }
+
+    /// The full `3N x 3N` matrix T, node-major (`[u_0, v_0, beta_0, u_1, ...]`).
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        let n = self.len;
+        DMatrix::from_fn(3 * n, 3 * n, |i, j| {
+            self.block(i / 3, j / 3)[(i % 3, j % 3)]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn undamped_kernel_does_not_depend_on_speed() {
+        let t = Tire {
+            c_u: 0.0,
+            c_v: 0.0,
+            ..Tire::paper_205_55r16()
+        };
+        let g = Grid::window(0.4, 0.002, t.r).unwrap();
+        let k0 = Kernel::build(&t, 0.0, &g, 0, 100).unwrap().to_dense();
+        let k1 = Kernel::build(&t, 150.0, &g, 0, 100).unwrap().to_dense();
+        let scale = k0.amax();
+        assert!((k0 - k1).amax() < 1e-9 * scale);
+    }
+
+    #[test]
+    fn damped_kernel_depends_on_speed() {
+        let t = Tire::paper_205_55r16();
+        let g = Grid::window(0.4, 0.002, t.r).unwrap();
+        let k0 = Kernel::build(&t, 0.0, &g, 0, 100).unwrap().to_dense();
+        let k1 = Kernel::build(&t, 100.0, &g, 0, 100).unwrap().to_dense();
+        assert!((&k0 - &k1).amax() > 1e-4 * k0.amax());
+    }
+
+    #[test]
+    fn at_rest_kernel_is_reciprocal() {
+        // Without speed the ring is a conservative elastic body: Maxwell–Betti gives
+        // G(delta) = G(-delta)^T for the flexibility G from (F_r, F_t, M) to
+        // (u, v, beta), i.e. G = T diag(1/R, 1/R, 1/R^2); the common 1/R drops out.
+        let t = Tire::paper_205_55r16();
+        let s = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, 1.0 / t.r));
+        for delta in [0.0, 0.013, 0.21, 1.3] {
+            let a = modal_block(&t, 0.0, delta, 0, 100).unwrap() * s;
+            let b = modal_block(&t, 0.0, -delta, 0, 100).unwrap() * s;
+            assert!((a - b.transpose()).amax() < 1e-12 * a.amax());
+        }
+    }
+
+    #[test]
+    fn grid_default_spacing() {
+        let g = Grid::window(0.4, 0.002, 0.32).unwrap();
+        assert_eq!(g.len, 129);
+        assert!(g.dphi * 0.32 <= 0.002 + 1e-15);
+        assert_relative_eq!(g.phi(g.len - 1), 0.4, epsilon = 1e-14);
+    }
+
+    #[test]
+    fn rejects_too_few_modes_and_coarse_grid() {
+        let t = Tire::paper_205_55r16();
+        assert_eq!(
+            modal_block(&t, 0.0, 0.0, 0, 7).unwrap_err().parameter(),
+            Some("n_max")
+        );
+        assert_eq!(
+            Grid::window(0.4, 0.0051, t.r).unwrap_err().parameter(),
+            Some("node_spacing")
+        );
+        assert_eq!(
+            Grid::window(f64::NAN, 0.002, t.r).unwrap_err().parameter(),
+            Some("window")
+        );
+    }
+
+    #[test]
+    fn point_load_radial_stiffness_converges_with_modes() {
+        // R / T_uu(0) is the point-load radial stiffness of the ring; once bending
+        // dominates the terms of T_uu decay like n^-4, so the truncation error falls
+        // like n_max^-3 and is below 5e-4 at n_max = 100.
+        let t = Tire::paper_205_55r16();
+        let c = |n| modal_block(&t, 0.0, 0.0, 0, n).unwrap()[(0, 0)];
+        let (c100, c200, c400) = (c(100), c(200), c(400));
+        let ratio = (c200 - c100) / (c400 - c200);
+        assert!(ratio > 6.0 && ratio < 9.0, "{ratio}");
+        assert!(((c400 - c100) / c400).abs() < 5e-4);
+    }
+}

@@ -1,0 +1,14 @@
+//! tirering core: a flexible–rigid ring model of a rolling tire for the spindle
+//! force variations caused by non-uniformity. No Python in here.
+//!
+//! Rooms: [`params`] (the tire), [`modal`] (ring modes and waves), [`flexibility`]
+//! (the steady-state kernel), [`contact`] (flat-road contact solve), [`error`].
+
+pub mod contact;
+pub mod error;
+pub mod flexibility;
+pub mod modal;
+pub mod params;
+
+pub use error::{Error, Result};
+pub use params::Tire;

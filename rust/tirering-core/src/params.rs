@@ -1,0 +1,261 @@
+//! Tire parameters: the flexible-ring group and the rigid-ring group (SPEC §2).
+//!
+//! All values are SI. The two groups are separate identifications (the ring's own
+//! n = 1 translation stiffness is not the rim–belt spring stiffness); neither is
+//! derived from the other.
+
+use crate::error::{Error, Result, non_negative, positive};
+
+/// Parameters of one tire. Field names follow SPEC §2 in snake case
+/// (`r` is R, `ei` is EI, `i_b` is I_b, `r_c` is R_c).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tire {
+    /// Ring width b (m).
+    pub b: f64,
+    /// Ring thickness h (m).
+    pub h: f64,
+    /// Effective density of the ring (kg/m^3).
+    pub rho: f64,
+    /// Mean radius of the ring reference line R (m).
+    pub r: f64,
+    /// Inflation pressure p0 (Pa).
+    pub p0: f64,
+    /// In-plane bending stiffness EI (N m^2).
+    pub ei: f64,
+    /// Radial sidewall foundation stiffness per unit circumferential length (N/m^2).
+    pub k_u: f64,
+    /// Tangential sidewall foundation stiffness per unit circumferential length (N/m^2).
+    pub k_v: f64,
+    /// Radial foundation damping (N s/m^2).
+    pub c_u: f64,
+    /// Tangential foundation damping (N s/m^2).
+    pub c_v: f64,
+    /// Tread thickness from the ring reference line (m); free outer radius R + h0.
+    pub h0: f64,
+    /// Tread normal stiffness per unit circumferential length k'_E (N/m^2).
+    pub k_tread_n: f64,
+    /// Tread tangential stiffness per unit circumferential length k'_G (N/m^2).
+    pub k_tread_t: f64,
+    /// Rigid ring (belt) mass (kg).
+    pub m_b: f64,
+    /// Rim–belt horizontal spring (N/m).
+    pub k_bx: f64,
+    /// Rim–belt vertical spring (N/m).
+    pub k_bz: f64,
+    /// Rim–belt torsional spring (N m/rad).
+    pub k_bt: f64,
+    /// Belt polar moment of inertia (kg m^2).
+    pub i_b: f64,
+    /// Damping ratio of the horizontal rim–belt mode.
+    pub zeta_bx: f64,
+    /// Damping ratio of the vertical rim–belt mode.
+    pub zeta_bz: f64,
+    /// Damping ratio of the rim–belt torsion mode.
+    pub zeta_bt: f64,
+    /// Rim radius where a counterbalance sits (m).
+    pub r_c: f64,
+}
+
+impl Tire {
+    /// The paper's 205/55R16 tire (SPEC §2), with k'_E = k_Es/h0 and k'_G = k_Gs/h0.
+    pub fn paper_205_55r16() -> Self {
+        let h0 = 0.0125;
+        let m_b = 6.9;
+        let r = 0.32;
+        Tire {
+            b: 0.172,
+            h: 0.018,
+            rho: 1600.0,
+            r,
+            p0: 2.4e5,
+            ei: 2.0,
+            k_u: 6.3e5,
+            k_v: 1.89e5,
+            c_u: 200.0,
+            c_v: 60.0,
+            h0,
+            k_tread_n: 3.3e5 / h0,
+            k_tread_t: 3.93e5 / h0,
+            m_b,
+            k_bx: 1.7e6,
+            k_bz: 1.04e6,
+            k_bt: 2.72e3,
+            i_b: m_b * r * r,
+            zeta_bx: 0.04,
+            zeta_bz: 0.04,
+            zeta_bt: 0.04,
+            r_c: 0.2032,
+        }
+    }
+
+    /// Cross-section area A = b h (m^2).
+    pub fn area(&self) -> f64 {
+        self.b * self.h
+    }
+
+    /// Mass per unit circumferential length rho A (kg/m).
+    pub fn rho_a(&self) -> f64 {
+        self.rho * self.b * self.h
+    }
+
+    /// Free (unloaded) outer radius R + h0 (m).
+    pub fn free_radius(&self) -> f64 {
+        self.r + self.h0
+    }
+
+    /// Every field with its public (Python) name, in declaration order.
+    pub fn fields(&self) -> [(&'static str, f64); 22] {
+        [
+            ("b", self.b),
+            ("h", self.h),
+            ("rho", self.rho),
+            ("R", self.r),
+            ("p0", self.p0),
+            ("EI", self.ei),
+            ("k_u", self.k_u),
+            ("k_v", self.k_v),
+            ("c_u", self.c_u),
+            ("c_v", self.c_v),
+            ("h0", self.h0),
+            ("k_tread_n", self.k_tread_n),
+            ("k_tread_t", self.k_tread_t),
+            ("m_b", self.m_b),
+            ("k_bx", self.k_bx),
+            ("k_bz", self.k_bz),
+            ("k_bt", self.k_bt),
+            ("I_b", self.i_b),
+            ("zeta_bx", self.zeta_bx),
+            ("zeta_bz", self.zeta_bz),
+            ("zeta_bt", self.zeta_bt),
+            ("R_c", self.r_c),
+        ]
+    }
+
+    /// Validate every field (SPEC §8): all finite; c_u, c_v, zeta_*, EI, p0, k_u, k_v
+    /// may be zero; all others strictly positive; h0 < R and h < R; k_u + k_v > 0
+    /// (otherwise the ring has no support at all).
+    pub fn validate(&self) -> Result<()> {
+        const MAY_BE_ZERO: [&str; 9] = [
+            "c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v",
+        ];
+        for (name, value) in self.fields() {
+            if MAY_BE_ZERO.contains(&name) {
+                non_negative(name, value)?;
+            } else {
+                positive(name, value)?;
+            }
+        }
+        if self.h0 >= self.r {
+            return Err(Error::invalid(
+                "h0",
+                self.h0,
+                format!("0 < h0 < R = {}", self.r),
+            ));
+        }
+        if self.h >= self.r {
+            return Err(Error::invalid(
+                "h",
+                self.h,
+                format!("0 < h < R = {}", self.r),
+            ));
+        }
+        if self.k_u + self.k_v <= 0.0 {
+            return Err(Error::invalid(
+                "k_u",
+                self.k_u,
+                "k_u + k_v > 0 (the ring needs a foundation)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Viscous damping of the horizontal rim–belt spring, 2 zeta sqrt(k m) (N s/m).
+    pub fn c_bx(&self) -> f64 {
+        2.0 * self.zeta_bx * (self.k_bx * self.m_b).sqrt()
+    }
+
+    /// Viscous damping of the vertical rim–belt spring (N s/m).
+    pub fn c_bz(&self) -> f64 {
+        2.0 * self.zeta_bz * (self.k_bz * self.m_b).sqrt()
+    }
+
+    /// Viscous damping of the torsional rim–belt spring (N m s/rad).
+    pub fn c_bt(&self) -> f64 {
+        2.0 * self.zeta_bt * (self.k_bt * self.i_b).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_tire_is_valid_and_matches_spec_table() {
+        let t = Tire::paper_205_55r16();
+        t.validate().unwrap();
+        assert!((t.k_tread_n - 2.64e7).abs() < 1e-6 * 2.64e7);
+        assert!((t.k_tread_t - 3.144e7).abs() < 1e-6 * 3.144e7);
+        assert!((t.i_b - 0.70656).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_strictly_positive_field_rejects_zero_and_every_field_rejects_nan() {
+        let base = Tire::paper_205_55r16();
+        let names: Vec<&str> = base.fields().iter().map(|f| f.0).collect();
+        for (i, name) in names.iter().enumerate() {
+            for bad in [f64::NAN, f64::INFINITY, -1.0] {
+                let t = with_field(base, i, bad);
+                let err = t.validate().unwrap_err();
+                assert_eq!(err.parameter(), Some(*name), "{name} = {bad}");
+            }
+        }
+        for name in [
+            "b",
+            "h",
+            "rho",
+            "R",
+            "h0",
+            "k_tread_n",
+            "m_b",
+            "k_bt",
+            "I_b",
+            "R_c",
+        ] {
+            let i = names.iter().position(|n| n == &name).unwrap();
+            assert!(with_field(base, i, 0.0).validate().is_err(), "{name} = 0");
+        }
+        for name in ["c_u", "c_v", "EI", "p0", "k_u", "zeta_bt"] {
+            let i = names.iter().position(|n| n == &name).unwrap();
+            with_field(base, i, 0.0).validate().unwrap();
+        }
+    }
+
+    fn with_field(mut t: Tire, i: usize, value: f64) -> Tire {
+        let slots: [&mut f64; 22] = [
+            &mut t.b,
+            &mut t.h,
+            &mut t.rho,
+            &mut t.r,
+            &mut t.p0,
+            &mut t.ei,
+            &mut t.k_u,
+            &mut t.k_v,
+            &mut t.c_u,
+            &mut t.c_v,
+            &mut t.h0,
+            &mut t.k_tread_n,
+            &mut t.k_tread_t,
+            &mut t.m_b,
+            &mut t.k_bx,
+            &mut t.k_bz,
+            &mut t.k_bt,
+            &mut t.i_b,
+            &mut t.zeta_bx,
+            &mut t.zeta_bz,
+            &mut t.zeta_bt,
+            &mut t.r_c,
+        ];
+        *slots.into_iter().nth(i).unwrap() = value;
+        t
+    }
+}

@@ -1,0 +1,138 @@
+"""Error mapping (core variant -> Python class) and bad input handling."""
+
+import math
+
+import numpy as np
+import pytest
+
+import tirering as tr
+from tirering import _tirering
+
+EXPECTED = {
+    "InvalidParameter": (tr.ParameterError, "invalid"),
+    "LiftOff": (tr.ParameterError, "lift_off"),
+    "BottomOut": (tr.ParameterError, "bottom_out"),
+    "WindowEdge": (tr.ParameterError, "window_edge"),
+    "NoConvergence": (tr.ConvergenceError, None),
+}
+
+
+def test_every_core_variant_is_mapped():
+    assert set(_tirering.CORE_ERROR_VARIANTS) == set(EXPECTED)
+
+
+@pytest.mark.parametrize("variant", sorted(EXPECTED))
+def test_variant_maps_to_its_class(variant):
+    cls, reason = EXPECTED[variant]
+    with pytest.raises(cls) as info:
+        _tirering._raise_core_error(variant)
+    e = info.value
+    if cls is tr.ParameterError:
+        assert isinstance(e, ValueError)
+        assert e.reason == reason
+        assert e.parameter in str(e)
+        assert e.allowed in str(e)
+    else:
+        assert isinstance(e, RuntimeError)
+        assert e.iterations == 7 and e.residual == 0.25
+
+
+FIELDS = list(tr.FIELD_DOCS)
+MAY_BE_ZERO = {"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"}
+
+
+@pytest.mark.parametrize("name", FIELDS)
+@pytest.mark.parametrize("bad", [-1.0, math.nan, math.inf, -math.inf])
+def test_bad_parameter_is_named(tire, name, bad):
+    with pytest.raises(tr.ParameterError) as info:
+        tire.replace(**{name: bad})
+    assert info.value.parameter == name
+    assert name in str(info.value)
+
+
+@pytest.mark.parametrize("name", FIELDS)
+def test_zero_allowed_only_where_spec_says(tire, name):
+    if name in MAY_BE_ZERO:
+        tire.replace(**{name: 0.0})
+    else:
+        with pytest.raises(tr.ParameterError) as info:
+            tire.replace(**{name: 0.0})
+        assert info.value.parameter == name
+        assert "> 0" in info.value.allowed
+
+
+def test_inconsistent_geometry(tire):
+    with pytest.raises(tr.ParameterError, match="h0"):
+        tire.replace(h0=0.5)
+
+
+def test_non_numeric_parameter(tire):
+    with pytest.raises(tr.ParameterError):
+        tire.replace(k_u="stiff")
+    with pytest.raises(tr.ParameterError):
+        tire.replace(rubbish=1.0)
+
+
+def test_lift_off(tire):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(tire, loaded_radius=tire.free_radius + 1e-3)
+    assert info.value.reason == "lift_off" and info.value.parameter == "loaded_radius"
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(tire, -10.0)
+    assert info.value.parameter == "load"
+
+
+def test_bottom_out(tire):
+    soft = tire.replace(k_tread_n=2.0e5)
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(soft, 4000.0)
+    assert info.value.reason == "bottom_out" and info.value.parameter == "load"
+
+
+def test_contact_reaching_window_edge(tire):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(tire, 4000.0, window=0.12)
+    assert info.value.reason == "window_edge"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"n_max": 7}, "n_max"),
+        ({"node_spacing": 0.0051}, "node_spacing"),
+        ({"node_spacing": math.nan}, "node_spacing"),
+        ({"window": -0.1}, "window"),
+        ({"omega": -1.0}, "omega"),
+        ({"omega": math.inf}, "omega"),
+        ({"speed_kmh": 0.0}, "speed"),
+        ({"effective_radius": -0.3}, "effective_radius"),
+        ({"tol": 0.0}, "tol"),
+        ({"max_iterations": 0}, "max_iterations"),
+    ],
+)
+def test_bad_solver_options(tire, kwargs, name):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(tire, 4000.0, **kwargs)
+    assert info.value.parameter.startswith(name)
+
+
+def test_bad_method_and_controls(tire):
+    with pytest.raises(tr.ParameterError, match="method"):
+        tr.solve_contact(tire, 4000.0, method="magic")
+    with pytest.raises(tr.ParameterError):
+        tr.solve_contact(tire)  # neither load nor loaded_radius
+    with pytest.raises(tr.ParameterError):
+        tr.solve_contact(tire, 4000.0, loaded_radius=0.31)
+
+
+def test_non_convergence_carries_iterations_and_residual(tire):
+    with pytest.raises(tr.ConvergenceError) as info:
+        tr.solve_contact(tire, loaded_radius=0.315, effective_radius=0.3265, max_iterations=2)
+    assert info.value.iterations == 2
+    assert np.isfinite(info.value.residual) and info.value.residual > 0
+
+
+def test_unstable_ring_is_refused(tire):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(tire.replace(k_v=0.0), 4000.0)
+    assert info.value.parameter == "k_v"
