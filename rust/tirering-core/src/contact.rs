@@ -230,6 +230,22 @@ pub fn node_forces(
     }
 }
 
+/// Force of one active node on the ring, model axes: `[F_x, F_z, M_y]` with
+/// `F_x = F_n sin eta + F_t cos eta` (rearward +), `F_z = -F_n cos eta + F_t sin eta`
+/// (up +) and `M_y` the moment about the ring centre in the +theta sense of the force
+/// at the belt point plus the tread moment (`tau = p_x F_z - p_z F_x + M`).
+#[inline]
+pub fn node_resultant(phi: f64, radius: f64, u: &Vector3<f64>, f: &NodeForces) -> Vector3<f64> {
+    let eta = phi + u[2];
+    let (se, ce) = eta.sin_cos();
+    let fz = -f.f_n * ce + f.f_t * se;
+    let fx = f.f_n * se + f.f_t * ce;
+    let (sp, cp) = phi.sin_cos();
+    let px = (radius + u[0]) * sp + u[1] * cp;
+    let pz = -(radius + u[0]) * cp + u[1] * sp;
+    Vector3::new(fx, fz, px * fz - pz * fx + f.q[2] * radius * radius)
+}
+
 /// Everything one contact solve needs besides the iterate.
 #[derive(Debug, Clone, Copy)]
 pub struct ContactProblem<'a> {
@@ -600,6 +616,7 @@ impl Prepared {
 struct Driver<'a> {
     tire: &'a Tire,
     opts: &'a ContactOptions,
+    tip_shift: f64,
     total_iterations: usize,
     last_iterations: usize,
     last_residual: f64,
@@ -667,7 +684,7 @@ impl<'a> Driver<'a> {
                 RollingRadius::Given(re) => re,
                 RollingRadius::Solve => re_guess,
             },
-            tip_shift: 0.0,
+            tip_shift: self.tip_shift,
         };
         self.contact(problem, &road, state)?;
         let check = |state: &ContactState,
@@ -776,6 +793,7 @@ pub fn solve_contact(
     let mut driver = Driver {
         tire,
         opts,
+        tip_shift: 0.0,
         total_iterations: 0,
         last_iterations: 0,
         last_residual: 0.0,
@@ -790,13 +808,7 @@ pub fn solve_contact(
     let mut speed_iter = 0;
     loop {
         let problem = prepared.problem(tire.r);
-        result = match control {
-            Control::LoadedRadius(rl) => driver
-                .at_radius(&problem, rl, rolling, re_guess, &mut state)
-                .map(|road| (road, rl))
-                .map_err(|e| name_failure(e, "loaded_radius", rl, free)),
-            Control::Load(load) => load_control(&mut driver, &problem, load, rolling, &mut state),
-        };
+        result = run_control(&mut driver, &problem, control, rolling, re_guess, &mut state);
         let (road, _) = result.as_ref().map_err(Clone::clone)?;
         re_guess = road.effective_radius;
         let Some(v) = v_lin else { break };
@@ -818,6 +830,54 @@ pub fn solve_contact(
     let (road, rl) = result?;
     let problem = prepared.problem(tire.r);
     Ok(assemble(&problem, &road, &state, omega, rl, tire, &driver))
+}
+
+fn run_control(
+    driver: &mut Driver,
+    problem: &ContactProblem,
+    control: Control,
+    rolling: RollingRadius,
+    re_guess: f64,
+    state: &mut ContactState,
+) -> Result<(Road, f64)> {
+    match control {
+        Control::LoadedRadius(rl) => driver
+            .at_radius(problem, rl, rolling, re_guess, state)
+            .map(|road| (road, rl))
+            .map_err(|e| name_failure(e, "loaded_radius", rl, driver.tire.free_radius())),
+        Control::Load(load) => load_control(driver, problem, load, rolling, state),
+    }
+}
+
+/// One contact solve on a prepared problem at its fixed speed (any mode range), with
+/// every stuck tip shifted by `tip_shift` along x (the belt slip of the rolling model).
+/// `control` sets the road distance from the ring centre (`LoadedRadius`) or the load.
+/// `state` is the warm start and receives the solution.
+pub fn solve_prepared(
+    prepared: &Prepared,
+    tire: &Tire,
+    control: Control,
+    rolling: RollingRadius,
+    tip_shift: f64,
+    opts: &ContactOptions,
+    state: &mut ContactState,
+) -> Result<ContactSolution> {
+    let mut driver = Driver {
+        tire,
+        opts,
+        tip_shift,
+        total_iterations: 0,
+        last_iterations: 0,
+        last_residual: 0.0,
+    };
+    let problem = prepared.problem(tire.r);
+    let re_guess = match (rolling, control) {
+        (RollingRadius::Given(re), _) => re,
+        (RollingRadius::Solve, Control::LoadedRadius(rl)) => rl,
+        (RollingRadius::Solve, Control::Load(_)) => tire.free_radius(),
+    };
+    let (road, rl) = run_control(&mut driver, &problem, control, rolling, re_guess, state)?;
+    Ok(assemble(&problem, &road, state, prepared.kernel.omega, rl, tire, &driver))
 }
 
 fn name_failure(e: EvalFailure, name: &str, value: f64, free: f64) -> Error {
@@ -996,20 +1056,11 @@ fn assemble(
         }
         s.f_n[j] = f.f_n;
         s.f_t[j] = f.f_t;
-        let phi = problem.grid.phi(j);
-        let eta = phi + u[2];
-        let (se, ce) = eta.sin_cos();
-        let fzj = -f.f_n * ce + f.f_t * se;
-        let fxj = f.f_n * se + f.f_t * ce;
-        s.line_load[j] = fzj / ds;
-        fz += fzj;
-        fx_model += fxj;
-        // Moment about the ring centre in the +theta (+Y) sense of the force on the
-        // belt point plus the tread moment: tau = p_x F_z - p_z F_x.
-        let (sp, cp) = phi.sin_cos();
-        let px = (tire.r + u[0]) * sp + u[1] * cp;
-        let pz = -(tire.r + u[0]) * cp + u[1] * sp;
-        my += px * fzj - pz * fxj + f.q[2] * tire.r * tire.r;
+        let r = node_resultant(problem.grid.phi(j), tire.r, u, &f);
+        s.line_load[j] = r[1] / ds;
+        fx_model += r[0];
+        fz += r[1];
+        my += r[2];
     }
     s.fz = fz;
     s.fx = -fx_model;

@@ -12,3 +12,7 @@ pub mod params;
 
 pub use error::{Error, Result};
 pub use params::Tire;
+pub mod nonuniformity;
+pub mod rigid_ring;
+pub mod rolling;
+pub mod uniformity;

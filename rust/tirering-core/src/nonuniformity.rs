@@ -1,0 +1,225 @@
+//! Non-uniformities of the tire–wheel assembly (SPEC §6): mass unbalance, radial
+//! run-out of the tread and of the rim, and radial tread-stiffness variation.
+//!
+//! Every circumferential variation is a real Fourier series in the material angle
+//! theta (theta = 0 is the material point at the contact centre at t = 0),
+//! `y(theta) = sum_k a_k cos(k theta) + b_k sin(k theta)`, k = 0..K. Measured samples
+//! become the coefficients of their trigonometric interpolant.
+
+use std::f64::consts::PI;
+
+use crate::error::{Error, Result, finite, non_negative};
+
+/// A real Fourier series `sum_k cos[k] cos(k x) + sin[k] sin(k x)`, k = 0..len.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Fourier {
+    /// Cosine coefficients a_k (k = 0 is the mean).
+    pub cos: Vec<f64>,
+    /// Sine coefficients b_k (b_0 is ignored).
+    pub sin: Vec<f64>,
+}
+
+impl Fourier {
+    /// The zero series.
+    pub fn zero() -> Self {
+        Fourier::default()
+    }
+
+    /// One harmonic `amplitude cos(order (x - angle))`: high point at `angle`.
+    pub fn harmonic(order: usize, amplitude: f64, angle: f64) -> Self {
+        let mut f = Fourier {
+            cos: vec![0.0; order + 1],
+            sin: vec![0.0; order + 1],
+        };
+        let k = order as f64;
+        f.cos[order] = amplitude * (k * angle).cos();
+        f.sin[order] = amplitude * (k * angle).sin();
+        f
+    }
+
+    /// Coefficients of the trigonometric interpolant of `values` sampled at
+    /// `x_i = 2 pi i / M`, i = 0..M (increasing x). For even M the Nyquist term is
+    /// `a_{M/2} cos(M x / 2)` with half the usual weight, so the interpolant passes
+    /// through every sample.
+    pub fn from_samples(values: &[f64]) -> Result<Self> {
+        let m = values.len();
+        if m < 3 {
+            return Err(Error::invalid("values", m as f64, "at least 3 samples over one revolution"));
+        }
+        for &v in values {
+            finite("values", v)?;
+        }
+        let kmax = m / 2;
+        let mut f = Fourier {
+            cos: vec![0.0; kmax + 1],
+            sin: vec![0.0; kmax + 1],
+        };
+        let mf = m as f64;
+        for k in 0..=kmax {
+            let (mut a, mut b) = (0.0, 0.0);
+            for (i, &v) in values.iter().enumerate() {
+                let (s, c) = (2.0 * PI * (k * i) as f64 / mf).sin_cos();
+                a += v * c;
+                b += v * s;
+            }
+            let weight = if k == 0 || (m % 2 == 0 && k == kmax) { 1.0 / mf } else { 2.0 / mf };
+            f.cos[k] = a * weight;
+            f.sin[k] = if k == 0 || (m % 2 == 0 && k == kmax) { 0.0 } else { b * weight };
+        }
+        Ok(f)
+    }
+
+    /// Sum of two series.
+    pub fn add(&self, other: &Fourier) -> Fourier {
+        let n = self.cos.len().max(other.cos.len());
+        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(0.0);
+        Fourier {
+            cos: (0..n).map(|k| get(&self.cos, k) + get(&other.cos, k)).collect(),
+            sin: (0..n).map(|k| get(&self.sin, k) + get(&other.sin, k)).collect(),
+        }
+    }
+
+    /// The series of `x -> y(x + shift)`.
+    pub fn shifted(&self, shift: f64) -> Fourier {
+        let mut out = self.clone();
+        for k in 0..self.cos.len() {
+            let (s, c) = (k as f64 * shift).sin_cos();
+            let (a, b) = (self.cos[k], self.sin.get(k).copied().unwrap_or(0.0));
+            // a cos k(x+d) + b sin k(x+d) = (a c + b s) cos kx + (b c - a s) sin kx
+            out.cos[k] = a * c + b * s;
+            out.sin[k] = b * c - a * s;
+        }
+        out
+    }
+
+    /// True when every coefficient is zero.
+    pub fn is_zero(&self) -> bool {
+        self.cos.iter().chain(&self.sin).all(|&c| c == 0.0)
+    }
+
+    /// Value at `x`.
+    pub fn eval(&self, x: f64) -> f64 {
+        let (s1, c1) = x.sin_cos();
+        let (mut ck, mut sk) = (1.0, 0.0); // cos(kx), sin(kx) by recurrence
+        let mut y = 0.0;
+        for k in 0..self.cos.len() {
+            y += self.cos[k] * ck + self.sin.get(k).copied().unwrap_or(0.0) * sk;
+            let next_c = ck * c1 - sk * s1;
+            sk = sk * c1 + ck * s1;
+            ck = next_c;
+        }
+        y
+    }
+
+    /// Check every coefficient is finite; `name` is reported on failure.
+    pub fn validate(&self, name: &str) -> Result<()> {
+        for &c in self.cos.iter().chain(&self.sin) {
+            finite(name, c)?;
+        }
+        Ok(())
+    }
+}
+
+/// A point mass on the tread.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unbalance {
+    /// Mass (kg, >= 0).
+    pub mass: f64,
+    /// Material angle theta_a (rad).
+    pub angle: f64,
+    /// Radius R_ua (m); `None`: the nominal effective rolling radius of the run.
+    pub radius: Option<f64>,
+}
+
+/// Everything that makes one tire–wheel assembly non-uniform.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NonUniformity {
+    /// Radial run-out of the tread as tread-thickness variation y(theta) (m).
+    pub runout: Fourier,
+    /// The rim's own radial run-out y_rim(theta_rim) (m).
+    pub rim_runout: Fourier,
+    /// Mounting angle theta_m: the rim angle at tire material angle 0.
+    pub mounting_angle: f64,
+    /// Relative tread-stiffness variation e(theta): k'_E (1 + e(theta)).
+    pub stiffness: Fourier,
+    /// Mass unbalance on the tread.
+    pub unbalance: Option<Unbalance>,
+    /// Counterbalance on the rim at theta_a + pi with m_c R_c = m_a R_ua.
+    pub counterbalance: bool,
+}
+
+impl NonUniformity {
+    /// A uniform tire.
+    pub fn uniform() -> Self {
+        NonUniformity::default()
+    }
+
+    /// Validate every field.
+    pub fn validate(&self) -> Result<()> {
+        self.runout.validate("runout")?;
+        self.rim_runout.validate("rim_runout")?;
+        self.stiffness.validate("stiffness_variation")?;
+        finite("mounting_angle", self.mounting_angle)?;
+        if let Some(u) = &self.unbalance {
+            non_negative("unbalance.mass", u.mass)?;
+            finite("unbalance.angle", u.angle)?;
+            if let Some(r) = u.radius
+                && !(r.is_finite() && r > 0.0)
+            {
+                return Err(Error::invalid("unbalance.radius", r, "finite and > 0 m"));
+            }
+        }
+        // The stiffness factor 1 + e(theta) must stay positive all round.
+        if !self.stiffness.is_zero() {
+            let worst = (0..720)
+                .map(|i| self.stiffness.eval(2.0 * PI * i as f64 / 720.0))
+                .fold(f64::INFINITY, f64::min);
+            if worst <= -1.0 {
+                return Err(Error::invalid(
+                    "stiffness_variation",
+                    worst,
+                    "1 + e(theta) > 0 all round (relative variation > -1)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The assembly run-out y(theta) + y_rim(theta + theta_m) as one series in theta.
+    pub fn assembly_runout(&self) -> Fourier {
+        self.runout.add(&self.rim_runout.shifted(self.mounting_angle))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn harmonic_has_its_high_point_at_angle() {
+        let f = Fourier::harmonic(3, 2e-4, 0.4);
+        assert_relative_eq!(f.eval(0.4), 2e-4, epsilon = 1e-18);
+        assert_relative_eq!(f.eval(0.4 + PI / 3.0), -2e-4, epsilon = 1e-18);
+    }
+
+    #[test]
+    fn interpolant_passes_through_samples_odd_and_even() {
+        for m in [7usize, 8] {
+            let v: Vec<f64> = (0..m).map(|i| ((i * i) as f64 * 0.37).sin() * 1e-4).collect();
+            let f = Fourier::from_samples(&v).unwrap();
+            for (i, &vi) in v.iter().enumerate() {
+                assert_relative_eq!(f.eval(2.0 * PI * i as f64 / m as f64), vi, epsilon = 1e-16);
+            }
+        }
+    }
+
+    #[test]
+    fn shift_is_a_shift() {
+        let f = Fourier::harmonic(1, 1.0, 0.3).add(&Fourier::harmonic(2, 0.5, -1.0));
+        let g = f.shifted(0.7);
+        for x in [0.0, 1.0, 2.5] {
+            assert_relative_eq!(g.eval(x), f.eval(x + 0.7), epsilon = 1e-14);
+        }
+    }
+}
