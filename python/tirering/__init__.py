@@ -18,12 +18,23 @@ from .modal import (
     natural_frequencies,
     point_load_stiffness,
 )
+from .nonuniformity import Runout, StiffnessVariation, Unbalance
+from .rolling import Case, SimulationResult, simulate, simulate_cases, speed_sweep, static_state
 from .tire import FIELD_DOCS, Tire
 
 __version__ = "0.1.0"
 
 __all__ = [
     "FIELD_DOCS",
+    "Case",
+    "Runout",
+    "SimulationResult",
+    "StiffnessVariation",
+    "Unbalance",
+    "simulate",
+    "simulate_cases",
+    "speed_sweep",
+    "static_state",
     "ContactResult",
     "ConvergenceError",
     "ParameterError",

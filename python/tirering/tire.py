@@ -6,7 +6,7 @@ import dataclasses
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -72,10 +72,11 @@ class Tire:
     zeta_bt: float
     R_c: float
     name: str = "custom"
+    metadata: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name == "name":
+            if f.name in ("name", "metadata"):
                 continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -87,6 +88,19 @@ class Tire:
     def paper_205_55r16(cls) -> Tire:
         """The paper's 205/55R16 tire (SPEC §2; k'_E = k_Es/h0, k'_G = k_Gs/h0)."""
         return cls(**_tirering.paper_tire(), name="paper 205/55R16")
+
+    @classmethod
+    def from_tir(cls, path: str | Path, base: Tire | None = None) -> Tire:
+        """The rigid-ring group from an MF-Tyre/MF-Swift ``.tir`` file on top of ``base``
+        (default: the paper's tire) for the flexible ring. UNLOADED_RADIUS, WIDTH,
+        NOMPRES, FNOMIN and VERTICAL_STIFFNESS are kept in ``metadata``; see
+        :func:`tirering.tir.vertical_stiffness_report` to compare stiffnesses."""
+        from .tir import rigid_ring_from_tir
+
+        params, meta = rigid_ring_from_tir(path)
+        base = base if base is not None else cls.paper_205_55r16()
+        name = f"{base.name} + rigid ring of {Path(path).name}"
+        return dataclasses.replace(base, name=name, metadata=meta, **params)
 
     def replace(self, **changes: Any) -> Tire:
         """A copy with some fields changed (validated like a new tire)."""
@@ -107,8 +121,10 @@ class Tire:
         return self.R + self.h0
 
     def to_dict(self) -> dict[str, Any]:
-        """Field name -> value, including ``name``."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """Field name -> value, including ``name`` and ``metadata``."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["metadata"] = dict(self.metadata)
+        return d
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Tire:
@@ -128,6 +144,12 @@ class Tire:
         for key, (unit, doc) in FIELD_DOCS.items():
             value = getattr(self, key)
             lines.append(f"{key} = {value!r}  # {unit}: {doc}")
+        if self.metadata:
+            lines.append("")
+            lines.append("[tire.metadata]")
+            for key, value in self.metadata.items():
+                v = _toml_string(value) if isinstance(value, str) else repr(float(value))
+                lines.append(f"{key} = {v}")
         return "\n".join(lines) + "\n"
 
     @classmethod

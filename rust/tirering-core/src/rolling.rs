@@ -635,6 +635,16 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let mut hist_t = Vec::new();
     let mut hist = [Vec::new(), Vec::new(), Vec::new()]; // fx, fz, my (ISO)
     let mut belt = [Vec::new(), Vec::new(), Vec::new()];
+    // Sample i of the history is at t = i dt, so revolution r spans samples
+    // [(r-1) N, r N) and psi_j = 2 pi j / N within it.
+    let fs0 = nm.ring().rim_force(&st.q, &st.v) + f_counter(0.0);
+    hist_t.push(0.0);
+    hist[0].push(-fs0[0]);
+    hist[1].push(fs0[1]);
+    hist[2].push(fs0[2]);
+    for c in 0..3 {
+        belt[c].push(st.q[c]);
+    }
     let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
     let mut steady_at: Option<usize> = None;
     let mut rev = 0;

@@ -9,14 +9,16 @@ mod error;
 
 use std::collections::HashMap;
 
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
 use error::{ConvergenceError, IntoPyResult, ParameterError};
 use tirering_core::contact::{self, ContactOptions, Control, Method, RollingRadius, Speed};
 use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
+use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
+use tirering_core::rolling::{self, RollingOptions, Setup, Simulation};
 use tirering_core::{Tire, modal};
 
 /// Read a `tirering.Tire` (or any object with the same float attributes) into the core type.
@@ -330,6 +332,238 @@ fn solve_contact<'py>(
     Ok(d)
 }
 
+/// Coefficients (cos, sin) of the trigonometric interpolant of samples taken at
+/// theta_i = 2 pi i / M; raises ParameterError for fewer than 3 or non-finite values.
+#[pyfunction]
+fn fourier_from_samples<'py>(
+    py: Python<'py>,
+    values: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let v = values.as_slice()?.to_vec();
+    let f = py.detach(|| Fourier::from_samples(&v)).py()?;
+    Ok((f.cos.into_pyarray(py), f.sin.into_pyarray(py)))
+}
+
+/// Contact options from keyword values (validated by the core).
+fn contact_options(
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> ContactOptions {
+    ContactOptions {
+        window,
+        node_spacing,
+        n_max,
+        tread_moment,
+        tol,
+        max_iterations,
+        method: Method::Newton,
+    }
+}
+
+fn series(d: &Bound<'_, PyDict>, cos: &str, sin: &str) -> PyResult<Fourier> {
+    let get = |k: &str| -> PyResult<Vec<f64>> {
+        match d.get_item(k)? {
+            Some(v) if !v.is_none() => v.extract::<Vec<f64>>(),
+            _ => Ok(Vec::new()),
+        }
+    };
+    let (c, mut s) = (get(cos)?, get(sin)?);
+    s.resize(c.len(), 0.0);
+    Ok(Fourier { cos: c, sin: s })
+}
+
+fn case_from_dict(d: &Bound<'_, PyDict>) -> PyResult<NonUniformity> {
+    let f = |k: &str, default: f64| -> PyResult<f64> {
+        match d.get_item(k)? {
+            Some(v) if !v.is_none() => v.extract::<f64>(),
+            _ => Ok(default),
+        }
+    };
+    let mass = f("unbalance_mass", 0.0)?;
+    let radius = match d.get_item("unbalance_radius")? {
+        Some(v) if !v.is_none() => Some(v.extract::<f64>()?),
+        _ => None,
+    };
+    Ok(NonUniformity {
+        runout: series(d, "runout_cos", "runout_sin")?,
+        rim_runout: series(d, "rim_cos", "rim_sin")?,
+        mounting_angle: f("mounting_angle", 0.0)?,
+        stiffness: series(d, "stiffness_cos", "stiffness_sin")?,
+        unbalance: if mass > 0.0 || radius.is_some() || mass.is_nan() || mass < 0.0 {
+            Some(Unbalance {
+                mass,
+                angle: f("unbalance_angle", 0.0)?,
+                radius,
+            })
+        } else {
+            None
+        },
+        counterbalance: match d.get_item("counterbalance")? {
+            Some(v) => v.extract::<bool>()?,
+            None => false,
+        },
+    })
+}
+
+fn setup_dict<'py>(py: Python<'py>, s: &Setup) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("load", s.load)?;
+    d.set_item("speed", s.speed)?;
+    d.set_item("omega", s.omega)?;
+    d.set_item("loaded_radius", s.loaded_radius)?;
+    d.set_item("effective_radius", s.effective_radius)?;
+    d.set_item("q0", s.q0.iter().copied().collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("contact_force", s.contact_force.iter().copied().collect::<Vec<_>>().into_pyarray(py))?;
+    let rows: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| s.jacobian[(i, j)]).collect()).collect();
+    d.set_item("jacobian", PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))?)?;
+    d.set_item("contact_length", s.solution.contact_length)?;
+    Ok(d)
+}
+
+fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("ok", true)?;
+    for (k, v) in [
+        ("omega", r.omega),
+        ("dt", r.dt),
+        ("highest_mode_hz", r.highest_mode_hz),
+        ("dt_max", r.dt_max),
+        ("iterations_per_step", r.iterations_per_step),
+    ] {
+        d.set_item(k, v)?;
+    }
+    d.set_item("steps_per_rev", r.steps_per_rev)?;
+    d.set_item("revolutions", r.revolutions)?;
+    d.set_item("first_analysed", r.first_analysed)?;
+    d.set_item("refreshes", r.refreshes)?;
+    d.set_item("peak_to_peak", r.peak_to_peak.to_vec().into_pyarray(py))?;
+    for (name, (mean, h)) in [("fz", &r.fz_harmonics), ("fx", &r.fx_harmonics), ("my", &r.my_harmonics)] {
+        d.set_item(format!("{name}_mean"), *mean)?;
+        d.set_item(format!("{name}_amplitude"), h.iter().map(|x| x.amplitude).collect::<Vec<_>>().into_pyarray(py))?;
+        d.set_item(format!("{name}_phase"), h.iter().map(|x| x.phase).collect::<Vec<_>>().into_pyarray(py))?;
+    }
+    d.set_item("time", r.time.into_pyarray(py))?;
+    d.set_item("fx", r.fx.into_pyarray(py))?;
+    d.set_item("fz", r.fz.into_pyarray(py))?;
+    d.set_item("my", r.my.into_pyarray(py))?;
+    d.set_item("x_b", r.x_b.into_pyarray(py))?;
+    d.set_item("z_b", r.z_b.into_pyarray(py))?;
+    d.set_item("theta_b", r.theta_b.into_pyarray(py))?;
+    d.set_item("history_time", r.history_time.into_pyarray(py))?;
+    d.set_item("history_fz", r.history_fz.into_pyarray(py))?;
+    d.set_item("history_fx", r.history_fx.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// Coupled static state of the uniform tire at speed `speed` (m/s, may be 0) for
+/// `load` (N): spindle height, R_e, omega, static belt state, contact Jacobian, and the
+/// tangent vertical stiffness at the fixed spindle (N/m).
+#[pyfunction]
+#[pyo3(signature = (tire, load, speed, *, window=0.4, node_spacing=0.002, n_max=100,
+    tread_moment=true, tol=1e-10, max_iterations=50))]
+#[allow(clippy::too_many_arguments)]
+fn rolling_setup<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    load: f64,
+    speed: f64,
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    let opts = contact_options(window, node_spacing, n_max, tread_moment, tol, max_iterations);
+    let (setup, kt) = py
+        .detach(|| -> tirering_core::Result<_> {
+            let s = Setup::new(&t, load, speed, &opts)?;
+            let kt = s.tangent_vertical_stiffness()?;
+            Ok((s, kt))
+        })
+        .py()?;
+    let d = setup_dict(py, &setup)?;
+    d.set_item("tangent_vertical_stiffness", kt)?;
+    let w = tirering_core::rigid_ring::RigidRing::new(&t, 0.0, setup.effective_radius)
+        .coupled_frequencies(&setup.jacobian);
+    d.set_item(
+        "coupled_frequencies_hz",
+        w.iter().map(|x| x / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+/// Simulate non-uniformity cases (a list of dicts) on one coupled setup at `speed`
+/// (m/s), in parallel. Returns (setup dict, list of result dicts); a failed case is
+/// `{"ok": False, "error": class name, "message": ...}` and the others are kept.
+#[pyfunction]
+#[pyo3(signature = (tire, load, speed, cases, *, dt=None, revolutions=2, steady_tol=1e-4,
+    max_revolutions=400, n_harmonics=10, with_contact=true, window=0.4, node_spacing=0.002,
+    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50))]
+#[allow(clippy::too_many_arguments)]
+fn simulate_cases<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    load: f64,
+    speed: f64,
+    cases: &Bound<'py, PyList>,
+    dt: Option<f64>,
+    revolutions: usize,
+    steady_tol: f64,
+    max_revolutions: usize,
+    n_harmonics: usize,
+    with_contact: bool,
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyList>)> {
+    let t = tire_from_py(tire)?;
+    let nus = cases
+        .iter()
+        .map(|c| case_from_dict(c.cast::<PyDict>()?))
+        .collect::<PyResult<Vec<_>>>()?;
+    let opts = RollingOptions {
+        contact: contact_options(window, node_spacing, n_max, tread_moment, tol, max_iterations),
+        dt,
+        analyse_revolutions: revolutions,
+        steady_tol,
+        max_revolutions,
+        n_harmonics,
+        with_contact,
+    };
+    let (setup, results) = py
+        .detach(|| -> tirering_core::Result<_> {
+            let s = Setup::new(&t, load, speed, &opts.contact)?;
+            let r = rolling::simulate_cases(&s, &nus, &opts);
+            Ok((s, r))
+        })
+        .py()?;
+    let out = PyList::empty(py);
+    for r in results {
+        match r {
+            Ok(sim) => out.append(simulation_dict(py, sim)?)?,
+            Err(e) => {
+                let d = PyDict::new(py);
+                d.set_item("ok", false)?;
+                let err = error::to_pyerr(e.clone());
+                d.set_item("error", err.get_type(py).name()?)?;
+                d.set_item("message", e.to_string())?;
+                d.set_item("exception", err.value(py))?;
+                out.append(d)?;
+            }
+        }
+    }
+    Ok((setup_dict(py, &setup)?, out))
+}
+
 /// Raise the Python exception that the named core error variant maps to (for tests
 /// of the error mapping).
 #[pyfunction]
@@ -365,6 +599,9 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(modal_block, m)?)?;
     m.add_function(wrap_pyfunction!(flexibility_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(solve_contact, m)?)?;
+    m.add_function(wrap_pyfunction!(fourier_from_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(rolling_setup, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_cases, m)?)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     Ok(())
 }
