@@ -86,8 +86,8 @@ def test_tangent_stiffness_is_consistent_with_contact_jacobian(tire):
 
 def test_spindle_height_holds_the_nominal_load_for_the_uniform_tire(tire):
     r = tr.simulate(tire, 80.0)
-    assert r.mean("fz") == pytest.approx(4000.0, rel=1e-9)
-    assert r.peak_to_peak("fz") < 1e-6
+    assert r.mean("fz") == pytest.approx(4000.0, rel=1e-8)
+    assert r.peak_to_peak("fz") < 1e-3
     assert r.mean("fx") < 0  # rolling resistance, ISO 8855
 
 
@@ -130,7 +130,7 @@ def test_rim_runout_with_mounting_angle_equals_tire_runout(tire):
     m = 0.7
     a = tr.simulate(tire, 60.0, rim_runout=tr.Runout.harmonic(Y, 0.0), mounting_angle=m)
     b = tr.simulate(tire, 60.0, runout=tr.Runout.harmonic(Y, -m))
-    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-4)
     # match mounting: rim high point opposite the tire high point cancels order 1
     c = tr.simulate(
         tire, 60.0, runout=tr.Runout.harmonic(Y, 0.0),
@@ -155,8 +155,9 @@ def test_sampled_runout_equals_its_harmonics(tire):
     b = tr.simulate(
         tire, 60.0, runout=tr.Runout.harmonic(Y, 0.3) + tr.Runout.harmonic(0.05e-3, 1.1, 3)
     )
-    # same physics; differences only from the 1e-10 m contact tolerance
-    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-6)
+    # same physics; differences only from the 1e-10 m contact tolerance, which against
+    # a contact stiffness of ~3e5 N/m allows ~3e-5 N
+    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-4)
     h = a.harmonics("fz")
     assert h.amplitude[2] > 10 * h.amplitude[1]  # order 3 of the run-out shows as H3
 

@@ -85,6 +85,7 @@ class SimulationResult:
     _pp: Mapping[str, float]
     iterations_per_step: float
     refreshes: int
+    stepping_seconds: float
 
     @property
     def psi(self) -> np.ndarray:
@@ -195,6 +196,7 @@ def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) ->
         _pp=pp,
         iterations_per_step=d["iterations_per_step"],
         refreshes=d["refreshes"],
+        stepping_seconds=d["stepping_seconds"],
     )
 
 

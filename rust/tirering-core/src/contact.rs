@@ -808,7 +808,14 @@ pub fn solve_contact(
     let mut speed_iter = 0;
     loop {
         let problem = prepared.problem(tire.r);
-        result = run_control(&mut driver, &problem, control, rolling, re_guess, &mut state);
+        result = run_control(
+            &mut driver,
+            &problem,
+            control,
+            rolling,
+            re_guess,
+            &mut state,
+        );
         let (road, _) = result.as_ref().map_err(Clone::clone)?;
         re_guess = road.effective_radius;
         let Some(v) = v_lin else { break };
@@ -877,7 +884,15 @@ pub fn solve_prepared(
         (RollingRadius::Solve, Control::Load(_)) => tire.free_radius(),
     };
     let (road, rl) = run_control(&mut driver, &problem, control, rolling, re_guess, state)?;
-    Ok(assemble(&problem, &road, state, prepared.kernel.omega, rl, tire, &driver))
+    Ok(assemble(
+        &problem,
+        &road,
+        state,
+        prepared.kernel.omega,
+        rl,
+        tire,
+        &driver,
+    ))
 }
 
 fn name_failure(e: EvalFailure, name: &str, value: f64, free: f64) -> Error {

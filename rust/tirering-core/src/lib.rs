@@ -7,6 +7,7 @@
 pub mod contact;
 pub mod error;
 pub mod flexibility;
+pub mod linalg;
 pub mod modal;
 pub mod params;
 

@@ -44,7 +44,11 @@ impl Fourier {
     pub fn from_samples(values: &[f64]) -> Result<Self> {
         let m = values.len();
         if m < 3 {
-            return Err(Error::invalid("values", m as f64, "at least 3 samples over one revolution"));
+            return Err(Error::invalid(
+                "values",
+                m as f64,
+                "at least 3 samples over one revolution",
+            ));
         }
         for &v in values {
             finite("values", v)?;
@@ -62,9 +66,17 @@ impl Fourier {
                 a += v * c;
                 b += v * s;
             }
-            let weight = if k == 0 || (m % 2 == 0 && k == kmax) { 1.0 / mf } else { 2.0 / mf };
+            let weight = if k == 0 || (m.is_multiple_of(2) && k == kmax) {
+                1.0 / mf
+            } else {
+                2.0 / mf
+            };
             f.cos[k] = a * weight;
-            f.sin[k] = if k == 0 || (m % 2 == 0 && k == kmax) { 0.0 } else { b * weight };
+            f.sin[k] = if k == 0 || (m.is_multiple_of(2) && k == kmax) {
+                0.0
+            } else {
+                b * weight
+            };
         }
         Ok(f)
     }
@@ -74,8 +86,12 @@ impl Fourier {
         let n = self.cos.len().max(other.cos.len());
         let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(0.0);
         Fourier {
-            cos: (0..n).map(|k| get(&self.cos, k) + get(&other.cos, k)).collect(),
-            sin: (0..n).map(|k| get(&self.sin, k) + get(&other.sin, k)).collect(),
+            cos: (0..n)
+                .map(|k| get(&self.cos, k) + get(&other.cos, k))
+                .collect(),
+            sin: (0..n)
+                .map(|k| get(&self.sin, k) + get(&other.sin, k))
+                .collect(),
         }
     }
 
@@ -109,6 +125,37 @@ impl Fourier {
             ck = next_c;
         }
         y
+    }
+
+    /// Values at `x_j = x0 + j dx` for j = 0..out.len(), by rotation recurrences
+    /// (re-anchored every 64 points), without a sine per point.
+    pub fn eval_grid(&self, x0: f64, dx: f64, out: &mut [f64]) {
+        let kmax = self.cos.len();
+        // e^{i k x_j} for all k, advanced by e^{i k dx}
+        let mut cur: Vec<(f64, f64)> = vec![(1.0, 0.0); kmax];
+        let steps: Vec<(f64, f64)> = (0..kmax)
+            .map(|k| {
+                let (s, c) = (k as f64 * dx).sin_cos();
+                (c, s)
+            })
+            .collect();
+        for (j, o) in out.iter_mut().enumerate() {
+            if j % 64 == 0 {
+                let x = x0 + j as f64 * dx;
+                for (k, ck) in cur.iter_mut().enumerate() {
+                    let (s, c) = (k as f64 * x).sin_cos();
+                    *ck = (c, s);
+                }
+            }
+            let mut y = 0.0;
+            for k in 0..kmax {
+                let (c, s) = cur[k];
+                y += self.cos[k] * c + self.sin[k] * s;
+                let (dc, ds) = steps[k];
+                cur[k] = (c * dc - s * ds, s * dc + c * ds);
+            }
+            *o = y;
+        }
     }
 
     /// Check every coefficient is finite; `name` is reported on failure.
@@ -187,7 +234,8 @@ impl NonUniformity {
 
     /// The assembly run-out y(theta) + y_rim(theta + theta_m) as one series in theta.
     pub fn assembly_runout(&self) -> Fourier {
-        self.runout.add(&self.rim_runout.shifted(self.mounting_angle))
+        self.runout
+            .add(&self.rim_runout.shifted(self.mounting_angle))
     }
 }
 
@@ -206,11 +254,23 @@ mod tests {
     #[test]
     fn interpolant_passes_through_samples_odd_and_even() {
         for m in [7usize, 8] {
-            let v: Vec<f64> = (0..m).map(|i| ((i * i) as f64 * 0.37).sin() * 1e-4).collect();
+            let v: Vec<f64> = (0..m)
+                .map(|i| ((i * i) as f64 * 0.37).sin() * 1e-4)
+                .collect();
             let f = Fourier::from_samples(&v).unwrap();
             for (i, &vi) in v.iter().enumerate() {
                 assert_relative_eq!(f.eval(2.0 * PI * i as f64 / m as f64), vi, epsilon = 1e-16);
             }
+        }
+    }
+
+    #[test]
+    fn grid_evaluation_matches_pointwise() {
+        let f = Fourier::harmonic(1, 1e-4, 0.3).add(&Fourier::harmonic(5, 3e-5, -1.0));
+        let mut out = vec![0.0; 200];
+        f.eval_grid(-0.4, 0.00625, &mut out);
+        for (j, v) in out.iter().enumerate() {
+            assert_relative_eq!(*v, f.eval(-0.4 + j as f64 * 0.00625), epsilon = 1e-18);
         }
     }
 

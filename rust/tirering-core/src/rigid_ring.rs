@@ -51,7 +51,11 @@ impl RigidRing {
         let a = Matrix3::from_diagonal(&self.mass.map(|m| 1.0 / m))
             * (Matrix3::from_diagonal(&self.stiffness) - jac);
         let ev = a.complex_eigenvalues();
-        let mut w = [ev[0].norm().sqrt(), ev[1].norm().sqrt(), ev[2].norm().sqrt()];
+        let mut w = [
+            ev[0].norm().sqrt(),
+            ev[1].norm().sqrt(),
+            ev[2].norm().sqrt(),
+        ];
         w.sort_by(f64::total_cmp);
         w
     }
@@ -143,7 +147,11 @@ mod tests {
         };
         let ring = RigidRing::new(&t, 0.0, 0.33);
         let nm = Newmark::new(ring, Matrix3::zeros(), 1e-4).unwrap();
-        let mut s = nm.initial(Vector3::new(1e-3, -2e-3, 0.01), Vector3::new(0.1, 0.0, -1.0), Vector3::zeros());
+        let mut s = nm.initial(
+            Vector3::new(1e-3, -2e-3, 0.01),
+            Vector3::new(0.1, 0.0, -1.0),
+            Vector3::zeros(),
+        );
         let e0 = ring.energy(&s.q, &s.v);
         for _ in 0..20000 {
             s = nm.step(&s, &Vector3::zeros());

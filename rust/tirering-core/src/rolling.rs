@@ -19,6 +19,7 @@ use crate::contact::{
     RollingRadius, Tread, node_resultant, solve_prepared,
 };
 use crate::error::{Error, Result, non_negative, positive};
+use crate::linalg::{MatF32, MatF64};
 use crate::nonuniformity::{Fourier, NonUniformity};
 use crate::params::Tire;
 use crate::rigid_ring::{Newmark, RigidRing, RingState};
@@ -66,10 +67,18 @@ impl RollingOptions {
             return Err(Error::invalid("revolutions", 0.0, ">= 1"));
         }
         if !(self.steady_tol.is_finite() && self.steady_tol > 0.0 && self.steady_tol < 1.0) {
-            return Err(Error::invalid("steady_tol", self.steady_tol, "0 < steady_tol < 1"));
+            return Err(Error::invalid(
+                "steady_tol",
+                self.steady_tol,
+                "0 < steady_tol < 1",
+            ));
         }
         if self.max_revolutions < 3 {
-            return Err(Error::invalid("max_revolutions", self.max_revolutions as f64, ">= 3"));
+            return Err(Error::invalid(
+                "max_revolutions",
+                self.max_revolutions as f64,
+                ">= 3",
+            ));
         }
         if self.n_harmonics == 0 {
             return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
@@ -169,7 +178,15 @@ impl Setup {
         shift: &mut f64,
     ) -> Result<ContactSolution> {
         let mismatch = |s: f64, state: &mut ContactState| -> Result<(f64, ContactSolution)> {
-            let sol = solve_prepared(prepared, tire, Control::Load(load), RollingRadius::Solve, s, opts, state)?;
+            let sol = solve_prepared(
+                prepared,
+                tire,
+                Control::Load(load),
+                RollingRadius::Solve,
+                s,
+                opts,
+                state,
+            )?;
             let f = contact_force(&sol);
             Ok((s + f[0] / tire.k_bx + tire.r * f[2] / tire.k_bt, sol))
         };
@@ -185,7 +202,11 @@ impl Setup {
             }
             let (f1, sol1) = mismatch(s1, state)?;
             sol = sol1;
-            let next = if f1 != f0 { s1 - f1 * (s1 - s0) / (f1 - f0) } else { s1 };
+            let next = if f1 != f0 {
+                s1 - f1 * (s1 - s0) / (f1 - f0)
+            } else {
+                s1
+            };
             s0 = s1;
             f0 = f1;
             s1 = next;
@@ -239,7 +260,11 @@ impl Setup {
     pub fn static_at_spindle(&self, loaded_radius: f64) -> Result<Vector3<f64>> {
         let mut probe = self.clone();
         probe.loaded_radius = loaded_radius;
-        let k = Matrix3::from_diagonal(&Vector3::new(self.tire.k_bx, self.tire.k_bz, self.tire.k_bt));
+        let k = Matrix3::from_diagonal(&Vector3::new(
+            self.tire.k_bx,
+            self.tire.k_bz,
+            self.tire.k_bt,
+        ));
         let chord = (self.jacobian - k)
             .try_inverse()
             .ok_or_else(|| Error::invalid("k_bz", self.tire.k_bz, "a regular coupled stiffness"))?;
@@ -249,7 +274,12 @@ impl Setup {
             let g = probe.contact_at(&q, &mut state)? - k * q;
             let dq = chord * g;
             q -= dq;
-            if dq[0].abs().max(dq[1].abs()).max((dq[2] * self.tire.r).abs()) < 1e-13 {
+            if dq[0]
+                .abs()
+                .max(dq[1].abs())
+                .max((dq[2] * self.tire.r).abs())
+                < 1e-13
+            {
                 return Ok(q);
             }
             if it == 100 {
@@ -274,20 +304,33 @@ impl Setup {
 }
 
 /// Chord-Newton contact solver for the time loop: unknowns are the nodal forces on a
-/// band of nodes around the contact; the factorised Jacobian is reused across steps
-/// and refreshed only when the band changes or the chord iteration slows down.
+/// band of nodes around the contact; the inverse Jacobian is kept across steps and
+/// refreshed only when the band moves or the chord iteration slows down. Steps are
+/// warm-started by quadratic extrapolation of the last three solutions.
 #[derive(Debug, Clone)]
 pub struct BandSolver {
     lo: usize,
     hi: usize,
     t_bb: DMatrix<f64>,
-    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    t_fast: MatF64,
+    j_inv: Option<DMatrix<f64>>,
+    /// `J^-1` in f32: the chord iteration only needs an approximate inverse (the
+    /// residual and `du = T dq` stay in f64, so `u = T q` holds to roundoff).
+    pj: MatF32,
+    j_active: Vec<bool>,
+    force: Vector3<f64>,
     q: DVector<f64>,
     u: DVector<f64>,
-    q_old: Option<DVector<f64>>,
-    u_old: Option<DVector<f64>>,
-    /// Jacobian factorisations so far.
+    history: Vec<(DVector<f64>, DVector<f64>)>,
+    r: DVector<f64>,
+    dq: DVector<f64>,
+    du: DVector<f64>,
+    jacs: Vec<Matrix3<f64>>,
+    active: Vec<bool>,
+    /// Jacobian refreshes (inversions) so far.
     pub refreshes: usize,
+    /// Band moves so far.
+    pub rebuilds: usize,
     /// Chord iterations so far.
     pub iterations: usize,
 }
@@ -298,23 +341,42 @@ impl BandSolver {
     /// Start from a converged contact state.
     pub fn new(problem: &ContactProblem, road: &Road, state: &ContactState) -> Result<BandSolver> {
         let n = problem.grid.len;
-        let first = state.active.iter().position(|&a| a).ok_or_else(no_contact)?;
-        let last = state.active.iter().rposition(|&a| a).ok_or_else(no_contact)?;
-        let lo = first.saturating_sub(BAND_MARGIN);
-        let hi = (last + BAND_MARGIN).min(n - 1);
+        let first = state
+            .active
+            .iter()
+            .position(|&a| a)
+            .ok_or_else(no_contact)?;
+        let last = state
+            .active
+            .iter()
+            .rposition(|&a| a)
+            .ok_or_else(no_contact)?;
         let mut b = BandSolver {
-            lo,
-            hi,
+            lo: 0,
+            hi: 0,
             t_bb: DMatrix::zeros(0, 0),
-            lu: None,
+            t_fast: MatF64::default(),
+            j_inv: None,
+            pj: MatF32::default(),
+            j_active: Vec::new(),
+            force: Vector3::zeros(),
             q: DVector::zeros(0),
             u: DVector::zeros(0),
-            q_old: None,
-            u_old: None,
+            history: Vec::new(),
+            r: DVector::zeros(0),
+            dq: DVector::zeros(0),
+            du: DVector::zeros(0),
+            jacs: Vec::new(),
+            active: Vec::new(),
             refreshes: 0,
+            rebuilds: 0,
             iterations: 0,
         };
-        b.t_bb = b.band_kernel(problem);
+        let (lo, hi) = (
+            first.saturating_sub(BAND_MARGIN),
+            (last + BAND_MARGIN).min(n - 1),
+        );
+        b.rebuild(problem, lo, hi);
         let nb = hi - lo + 1;
         b.q = DVector::from_fn(3 * nb, |r, _| {
             let j = lo + r / 3;
@@ -328,72 +390,149 @@ impl BandSolver {
         Ok(b)
     }
 
-    fn band_kernel(&self, problem: &ContactProblem) -> DMatrix<f64> {
-        let nb = self.hi - self.lo + 1;
-        let lo = self.lo;
-        DMatrix::from_fn(3 * nb, 3 * nb, |r, c| problem.kernel.block(lo + r / 3, lo + c / 3)[(r % 3, c % 3)])
-    }
-
     fn rebuild(&mut self, problem: &ContactProblem, lo: usize, hi: usize) {
-        let old_lo = self.lo;
-        let old_hi = self.hi;
-        let old_q = self.q.clone();
+        let (old_lo, old_hi) = (self.lo, self.hi);
+        let old_q = std::mem::replace(&mut self.q, DVector::zeros(0));
         self.lo = lo;
         self.hi = hi;
-        self.t_bb = self.band_kernel(problem);
         let nb = hi - lo + 1;
+        self.t_bb = DMatrix::from_fn(3 * nb, 3 * nb, |r, c| {
+            problem.kernel.block(lo + r / 3, lo + c / 3)[(r % 3, c % 3)]
+        });
         self.q = DVector::from_fn(3 * nb, |r, _| {
             let j = lo + r / 3;
-            if j >= old_lo && j <= old_hi { old_q[3 * (j - old_lo) + r % 3] } else { 0.0 }
+            if !old_q.is_empty() && j >= old_lo && j <= old_hi {
+                old_q[3 * (j - old_lo) + r % 3]
+            } else {
+                0.0
+            }
         });
         self.u = &self.t_bb * &self.q;
-        self.lu = None;
-        self.q_old = None;
-        self.u_old = None;
+        self.t_fast = MatF64::from_dmatrix(&self.t_bb);
+        self.j_inv = None;
+        self.history.clear();
+        self.r = DVector::zeros(3 * nb);
+        self.dq = DVector::zeros(3 * nb);
+        self.du = DVector::zeros(3 * nb);
+        self.jacs = vec![Matrix3::zeros(); nb];
+        self.active = vec![false; nb];
+        self.rebuilds += 1;
     }
 
-    /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for this road and
-    /// tread, warm-started from the previous call (linear extrapolation).
-    pub fn solve(&mut self, problem: &ContactProblem, road: &Road, tol: f64, max_iterations: usize) -> Result<Vector3<f64>> {
-        let n = problem.grid.len;
-        if let (Some(qo), Some(uo)) = (&self.q_old, &self.u_old) {
-            let qn = &self.q * 2.0 - qo;
-            let un = &self.u * 2.0 - uo;
-            self.q_old = Some(std::mem::replace(&mut self.q, qn));
-            self.u_old = Some(std::mem::replace(&mut self.u, un));
-        } else {
-            self.q_old = Some(self.q.clone());
-            self.u_old = Some(self.u.clone());
+    /// Quadratic (early on linear) extrapolation of the last solutions; the history
+    /// holds the last three converged solutions, the newest equal to (q, u).
+    fn predict(&mut self) {
+        let h = &self.history;
+        // Quadratic at most. With a cubic predictor the run drifted slowly over many
+        // revolutions even with two corrections per step: a trailing-edge node can be
+        // bistable (its tangential force switches with it), and the predictor's
+        // overshoot picked the branch. The quadratic one reproduces the linear one's
+        // results to 1e-7 relative and needs about two corrections per step.
+        match h.len().saturating_sub(1).min(2) {
+            0 => {}
+            1 => {
+                let (q1, u1) = &h[h.len() - 2];
+                self.q = &self.q * 2.0 - q1;
+                self.u = &self.u * 2.0 - u1;
+            }
+            _ => {
+                // q_{n+1} = 3 q_n - 3 q_{n-1} + q_{n-2}; u is linear in q, so the same
+                let (q1, u1) = &h[h.len() - 2];
+                let (q2, u2) = &h[h.len() - 3];
+                self.q = &self.q * 3.0 - q1 * 3.0 + q2;
+                self.u = &self.u * 3.0 - u1 * 3.0 + u2;
+            }
         }
-        let mut prev_active: Option<Vec<bool>> = None;
-        let mut refreshed_here = false;
+    }
+
+    fn remember(&mut self) {
+        if self.history.len() == 3 {
+            self.history.remove(0);
+        }
+        self.history.push((self.q.clone(), self.u.clone()));
+    }
+
+    /// Forces, Jacobians and the residual `Q - Q(U)` on the band; returns the global
+    /// indices of the first and last active node.
+    fn evaluate(
+        &mut self,
+        problem: &ContactProblem,
+        road: &Road,
+        frozen: Option<&Vec<bool>>,
+    ) -> Option<(usize, usize)> {
+        let nb = self.hi - self.lo + 1;
+        self.force = Vector3::zeros();
+        for i in 0..nb {
+            let j = self.lo + i;
+            let u = self.u.fixed_rows::<3>(3 * i).into_owned();
+            let f = problem.forces(road, j, &u);
+            let qi = self.q.fixed_rows::<3>(3 * i).into_owned();
+            self.active[i] = match frozen {
+                Some(set) => set[i],
+                None => f.u_s < problem.tread.h_local[j],
+            };
+            if self.active[i] {
+                self.r.fixed_rows_mut::<3>(3 * i).copy_from(&(qi - f.q));
+                self.jacs[i] = f.jac;
+                self.force += node_resultant(problem.grid.phi(j), problem.radius, &u, &f);
+            } else {
+                self.r.fixed_rows_mut::<3>(3 * i).copy_from(&qi);
+            }
+        }
+        let first = self.active.iter().position(|&a| a)?;
+        let last = self.active.iter().rposition(|&a| a)?;
+        Some((self.lo + first, self.lo + last))
+    }
+
+    fn refresh(&mut self) -> Result<()> {
+        let nb = self.hi - self.lo + 1;
+        let mut jm = DMatrix::<f64>::identity(3 * nb, 3 * nb);
+        for i in 0..nb {
+            if self.active[i] {
+                let ht = self.jacs[i] * self.t_bb.rows(3 * i, 3);
+                let mut dst = jm.rows_mut(3 * i, 3);
+                dst -= ht;
+            }
+        }
+        let inv = jm.try_inverse().ok_or_else(|| Error::NoConvergence {
+            what: "rolling contact (singular Jacobian)".into(),
+            iterations: self.iterations,
+            residual: f64::NAN,
+        })?;
+        self.pj = MatF32::from_dmatrix(&inv);
+        self.j_inv = Some(inv);
+        self.j_active = self.active.clone();
+        self.refreshes += 1;
+        Ok(())
+    }
+
+    /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for this road and tread.
+    ///
+    /// Each pass evaluates the nodal forces at the current iterate and applies the
+    /// chord-Newton correction. The iterate is accepted, with the forces evaluated at
+    /// it, once the last correction was below `tol` and the active set did not change
+    /// (the criterion of the standalone contact solve). The inverse Jacobian is rebuilt
+    /// whenever the active set differs from the one it was built for, or when the
+    /// iteration contracts slowly.
+    pub fn solve(
+        &mut self,
+        problem: &ContactProblem,
+        road: &Road,
+        tol: f64,
+        max_iterations: usize,
+    ) -> Result<Vector3<f64>> {
+        let n = problem.grid.len;
+        self.predict();
         let mut it = 0;
         let mut last_du = f64::INFINITY;
-        while it < max_iterations {
-            let nb = self.hi - self.lo + 1;
-            let mut r = DVector::<f64>::zeros(3 * nb);
-            let mut jacs = vec![Matrix3::<f64>::zeros(); nb];
-            let mut active = vec![false; nb];
-            for i in 0..nb {
-                let j = self.lo + i;
-                let u = self.u.fixed_rows::<3>(3 * i).into_owned();
-                let (us, _) = problem.kinematics(road, j, &u);
-                let qi = self.q.fixed_rows::<3>(3 * i).into_owned();
-                if us < problem.tread.h_local[j] {
-                    active[i] = true;
-                    let f = problem.forces(road, j, &u);
-                    r.fixed_rows_mut::<3>(3 * i).copy_from(&(qi - f.q));
-                    jacs[i] = f.jac;
-                } else {
-                    r.fixed_rows_mut::<3>(3 * i).copy_from(&qi);
-                }
-            }
-            let first = active.iter().position(|&a| a);
-            let last = active.iter().rposition(|&a| a);
-            let (Some(first), Some(last)) = (first, last) else {
+        let mut rebuilds_here = 0;
+        let mut changes = 0;
+        let mut frozen: Option<Vec<bool>> = None;
+        let mut prev_set: Option<Vec<bool>> = None;
+        loop {
+            let Some((gf, gl)) = self.evaluate(problem, road, frozen.as_ref()) else {
                 return Err(no_contact());
             };
-            let (gf, gl) = (self.lo + first, self.lo + last);
             if gf == 0 || gl == n - 1 {
                 return Err(Error::WindowEdge {
                     name: "window".into(),
@@ -401,74 +540,76 @@ impl BandSolver {
                     allowed: "a contact that stays inside the window (raise `window`)".into(),
                 });
             }
-            let want_lo = gf.saturating_sub(BAND_MARGIN);
-            let want_hi = (gl + BAND_MARGIN).min(n - 1);
-            if first == 0 || last == nb - 1 || gf - self.lo > 3 * BAND_MARGIN || self.hi - gl > 3 * BAND_MARGIN {
-                self.rebuild(problem, want_lo, want_hi);
-                prev_active = None;
+            let at_edge = gf == self.lo || gl == self.hi;
+            let too_wide = gf - self.lo > 3 * BAND_MARGIN || self.hi - gl > 3 * BAND_MARGIN;
+            if (at_edge || too_wide) && rebuilds_here < 10 {
+                rebuilds_here += 1;
+                let lo = gf.saturating_sub(BAND_MARGIN);
+                let hi = (gl + BAND_MARGIN).min(n - 1);
+                self.rebuild(problem, lo, hi);
+                prev_set = None;
+                last_du = f64::INFINITY;
                 continue;
             }
+            let same_set = prev_set.as_ref() == Some(&self.active);
+            if last_du < tol && same_set {
+                self.remember();
+                return Ok(self.force);
+            }
+            if prev_set.is_some() && !same_set {
+                changes += 1;
+                if changes >= 4 && frozen.is_none() {
+                    // Cycle guard: a node on the contact boundary (u_s ~ h_local, force
+                    // ~ 0) flips in and out; freeze the set and converge on it.
+                    frozen = Some(self.active.clone());
+                }
+            }
+            if it >= max_iterations {
+                return Err(Error::NoConvergence {
+                    what: "rolling contact chord iteration".into(),
+                    iterations: it,
+                    residual: last_du,
+                });
+            }
+            let m3 = 3 * (self.hi - self.lo + 1);
+            if self.j_inv.is_none() || self.active != self.j_active {
+                self.refresh()?;
+            }
+            self.pj
+                .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
+            self.t_fast
+                .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
+            let mut m = max_scaled(self.du.as_slice(), problem.radius);
+            if it >= 2 && m > 0.3 * last_du {
+                self.refresh()?;
+                self.pj
+                    .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
+                self.t_fast
+                    .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
+                m = max_scaled(self.du.as_slice(), problem.radius);
+            }
+            self.q -= &self.dq;
+            self.u -= &self.du;
+            last_du = m;
+            prev_set = Some(self.active.clone());
             it += 1;
             self.iterations += 1;
-            if self.lu.is_none() || (it >= 3 && !refreshed_here) {
-                let mut jm = DMatrix::<f64>::identity(3 * nb, 3 * nb);
-                for (i, h) in jacs.iter().enumerate() {
-                    if active[i] {
-                        let rows = self.t_bb.rows(3 * i, 3);
-                        let ht = h * rows;
-                        let mut dst = jm.rows_mut(3 * i, 3);
-                        dst -= ht;
-                    }
-                }
-                self.lu = Some(jm.lu());
-                self.refreshes += 1;
-                refreshed_here = true;
-            }
-            let dq = self.lu.as_ref().expect("factorised above").solve(&r).ok_or_else(|| Error::NoConvergence {
-                what: "rolling contact (singular Jacobian)".into(),
-                iterations: it,
-                residual: last_du,
-            })?;
-            let du = &self.t_bb * &dq;
-            self.q -= &dq;
-            self.u -= &du;
-            let mut m = 0.0_f64;
-            for i in 0..nb {
-                for (c, w) in [1.0, 1.0, problem.radius].iter().enumerate() {
-                    let v = du[3 * i + c] * w;
-                    if !v.is_finite() {
-                        m = f64::INFINITY;
-                    }
-                    m = m.max(v.abs());
-                }
-            }
-            last_du = m;
-            if m < tol && prev_active.as_ref() == Some(&active) {
-                return Ok(self.resultant(problem, road));
-            }
-            prev_active = Some(active);
         }
-        Err(Error::NoConvergence {
-            what: "rolling contact chord iteration".into(),
-            iterations: it,
-            residual: last_du,
-        })
     }
+}
 
-    fn resultant(&self, problem: &ContactProblem, road: &Road) -> Vector3<f64> {
-        let nb = self.hi - self.lo + 1;
-        let mut f = Vector3::zeros();
-        for i in 0..nb {
-            let j = self.lo + i;
-            let u = self.u.fixed_rows::<3>(3 * i).into_owned();
-            let (us, _) = problem.kinematics(road, j, &u);
-            if us < problem.tread.h_local[j] {
-                let nf = problem.forces(road, j, &u);
-                f += node_resultant(problem.grid.phi(j), problem.radius, &u, &nf);
-            }
+/// max |v| with every third entry (rotations) weighted by the radius; infinite if
+/// any entry is not finite.
+fn max_scaled(v: &[f64], radius: f64) -> f64 {
+    let mut m = 0.0_f64;
+    for (k, x) in v.iter().enumerate() {
+        let a = if k % 3 == 2 { x * radius } else { *x }.abs();
+        if !a.is_finite() {
+            return f64::INFINITY;
         }
-        f
+        m = m.max(a);
     }
+    m
 }
 
 fn no_contact() -> Error {
@@ -528,6 +669,8 @@ pub struct Simulation {
     pub iterations_per_step: f64,
     /// Jacobian factorisations during the run.
     pub refreshes: usize,
+    /// Wall time of the time stepping alone (s), setup excluded.
+    pub stepping_seconds: f64,
 }
 
 fn complex_harmonics(samples: &[f64], per_rev: usize, n: usize) -> Vec<(f64, f64)> {
@@ -544,7 +687,11 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     opts.validate()?;
     nu.validate()?;
     if setup.omega <= 0.0 {
-        return Err(Error::invalid("speed", setup.speed, "> 0 m/s for a rolling simulation"));
+        return Err(Error::invalid(
+            "speed",
+            setup.speed,
+            "> 0 m/s for a rolling simulation",
+        ));
     }
     let tire = &setup.tire;
     let omega = setup.omega;
@@ -553,7 +700,11 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         None => (0.0, 0.0, setup.effective_radius),
     };
     let ring = RigidRing::new(tire, m_a, r_ua);
-    let jac = if opts.with_contact { setup.jacobian } else { Matrix3::zeros() };
+    let jac = if opts.with_contact {
+        setup.jacobian
+    } else {
+        Matrix3::zeros()
+    };
     let w = ring.coupled_frequencies(&jac);
     let w_max = w[2];
     let dt_max = 2.0 * PI / w_max / 10.0;
@@ -564,7 +715,10 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
                 return Err(Error::invalid(
                     "dt",
                     dt,
-                    format!("0 < dt <= {dt_max:.4e} s (a tenth of the period of the highest coupled belt mode, {:.1} Hz)", w_max / (2.0 * PI)),
+                    format!(
+                        "0 < dt <= {dt_max:.4e} s (a tenth of the period of the highest coupled belt mode, {:.1} Hz)",
+                        w_max / (2.0 * PI)
+                    ),
                 ));
             }
             dt
@@ -580,11 +734,22 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let runout: Fourier = nu.assembly_runout();
     let stiff = &nu.stiffness;
     let mut tread: Tread = setup.prepared.tread.clone();
-    let update_tread = |tread: &mut Tread, t: f64, theta_b: f64| {
-        for j in 0..grid.len {
-            let theta = grid.phi(j) - omega * t - theta_b;
-            tread.h_local[j] = tire.h0 + if runout.is_zero() { 0.0 } else { runout.eval(theta) };
-            tread.k_n[j] = tire.k_tread_n * ds * (1.0 + if stiff.is_zero() { 0.0 } else { stiff.eval(theta) });
+    let (runout_zero, stiff_zero) = (runout.is_zero(), stiff.is_zero());
+    let mut scratch = vec![0.0; grid.len];
+    let mut update_tread = |tread: &mut Tread, t: f64, theta_b: f64| {
+        // material angle of node j: theta_j = phi_j - omega t - theta_b
+        let theta0 = grid.phi0 - omega * t - theta_b;
+        if !runout_zero {
+            runout.eval_grid(theta0, grid.dphi, &mut scratch);
+            for (h, y) in tread.h_local.iter_mut().zip(&scratch) {
+                *h = tire.h0 + y;
+            }
+        }
+        if !stiff_zero {
+            stiff.eval_grid(theta0, grid.dphi, &mut scratch);
+            for (k, e) in tread.k_n.iter_mut().zip(&scratch) {
+                *k = tire.k_tread_n * ds * (1.0 + e);
+            }
         }
     };
     let f_unbalance = |t: f64, theta_b: f64| -> Vector3<f64> {
@@ -609,25 +774,33 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let tol = opts.contact.tol;
     let max_it = opts.contact.max_iterations;
 
-    let q0 = if opts.with_contact { setup.q0 } else { Vector3::zeros() };
+    let q0 = if opts.with_contact {
+        setup.q0
+    } else {
+        Vector3::zeros()
+    };
     update_tread(&mut tread, 0.0, q0[2]);
     let mut band = None;
-    let contact = |tread: &Tread, q: &Vector3<f64>, band: &mut Option<BandSolver>| -> Result<Vector3<f64>> {
-        if !opts.with_contact {
-            return Ok(Vector3::zeros());
-        }
-        let problem = ContactProblem {
-            kernel: &setup.prepared.kernel,
-            grid: &grid,
-            tread,
-            radius: tire.r,
+    let contact =
+        |tread: &Tread, q: &Vector3<f64>, band: &mut Option<BandSolver>| -> Result<Vector3<f64>> {
+            if !opts.with_contact {
+                return Ok(Vector3::zeros());
+            }
+            let problem = ContactProblem {
+                kernel: &setup.prepared.kernel,
+                grid: &grid,
+                tread,
+                radius: tire.r,
+            };
+            let road = road_for(q);
+            if band.is_none() {
+                *band = Some(BandSolver::new(&problem, &road, &setup.state)?);
+            }
+            band.as_mut()
+                .expect("set above")
+                .solve(&problem, &road, tol, max_it)
         };
-        let road = road_for(q);
-        if band.is_none() {
-            *band = Some(BandSolver::new(&problem, &road, &setup.state)?);
-        }
-        band.as_mut().expect("set above").solve(&problem, &road, tol, max_it)
-    };
+    let clock = std::time::Instant::now();
     let f0 = contact(&tread, &q0, &mut band)? + f_unbalance(0.0, q0[2]);
     let mut st: RingState = nm.initial(q0, Vector3::zeros(), f0);
 
@@ -642,8 +815,8 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     hist[0].push(-fs0[0]);
     hist[1].push(fs0[1]);
     hist[2].push(fs0[2]);
-    for c in 0..3 {
-        belt[c].push(st.q[c]);
+    for (b, q) in belt.iter_mut().zip(st.q.iter()) {
+        b.push(*q);
     }
     let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
     let mut steady_at: Option<usize> = None;
@@ -661,8 +834,8 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
             hist[0].push(-fs[0]);
             hist[1].push(fs[1]);
             hist[2].push(fs[2]);
-            for c in 0..3 {
-                belt[c].push(st.q[c]);
+            for (b, q) in belt.iter_mut().zip(st.q.iter()) {
+                b.push(*q);
             }
         }
         rev += 1;
@@ -689,7 +862,9 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
                     scale = scale.max(w * a.hypot(b));
                 }
             }
-            if rev >= 3 && diff <= opts.steady_tol * scale + 1e-9 {
+            // absolute floor: 1e-8 of the load, the level of the contact tolerance
+            // (1e-10 m against a contact stiffness of ~3e5 N/m)
+            if rev >= 3 && diff <= opts.steady_tol * scale + 1e-8 * setup.load {
                 steady_at = Some(rev);
             }
         }
@@ -708,7 +883,9 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let fx = window(&hist[0]);
     let fz = window(&hist[1]);
     let my = window(&hist[2]);
-    let (iterations, refreshes) = band.as_ref().map_or((0, 0), |b| (b.iterations, b.refreshes));
+    let (iterations, refreshes) = band
+        .as_ref()
+        .map_or((0, 0), |b| (b.iterations, b.refreshes));
     Ok(Simulation {
         omega,
         dt,
@@ -733,12 +910,20 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         history_time: hist_t,
         iterations_per_step: iterations as f64 / step.max(1) as f64,
         refreshes,
+        stepping_seconds: clock.elapsed().as_secs_f64(),
     })
 }
 
 /// Simulate several non-uniformity cases on one setup, in parallel (rayon). Each
 /// case's result stands alone: a failed case does not affect the others.
-pub fn simulate_cases(setup: &Setup, cases: &[NonUniformity], opts: &RollingOptions) -> Vec<Result<Simulation>> {
+pub fn simulate_cases(
+    setup: &Setup,
+    cases: &[NonUniformity],
+    opts: &RollingOptions,
+) -> Vec<Result<Simulation>> {
     use rayon::prelude::*;
-    cases.par_iter().map(|nu| simulate(setup, nu, opts)).collect()
+    cases
+        .par_iter()
+        .map(|nu| simulate(setup, nu, opts))
+        .collect()
 }

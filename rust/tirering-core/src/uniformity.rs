@@ -63,7 +63,9 @@ pub fn harmonics(samples: &[f64], per_rev: usize, n_max: usize) -> (f64, Vec<Har
 pub fn peak_to_peak(samples: &[f64]) -> f64 {
     let (lo, hi) = samples
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
     hi - lo
 }
 

@@ -332,13 +332,16 @@ fn solve_contact<'py>(
     Ok(d)
 }
 
+/// Cosine and sine coefficient arrays.
+type CosSin<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// Coefficients (cos, sin) of the trigonometric interpolant of samples taken at
 /// theta_i = 2 pi i / M; raises ParameterError for fewer than 3 or non-finite values.
 #[pyfunction]
 fn fourier_from_samples<'py>(
     py: Python<'py>,
     values: PyReadonlyArray1<'py, f64>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<CosSin<'py>> {
     let v = values.as_slice()?.to_vec();
     let f = py.detach(|| Fourier::from_samples(&v)).py()?;
     Ok((f.cos.into_pyarray(py), f.sin.into_pyarray(py)))
@@ -416,10 +419,25 @@ fn setup_dict<'py>(py: Python<'py>, s: &Setup) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("omega", s.omega)?;
     d.set_item("loaded_radius", s.loaded_radius)?;
     d.set_item("effective_radius", s.effective_radius)?;
-    d.set_item("q0", s.q0.iter().copied().collect::<Vec<_>>().into_pyarray(py))?;
-    d.set_item("contact_force", s.contact_force.iter().copied().collect::<Vec<_>>().into_pyarray(py))?;
-    let rows: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| s.jacobian[(i, j)]).collect()).collect();
-    d.set_item("jacobian", PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))?)?;
+    d.set_item(
+        "q0",
+        s.q0.iter().copied().collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "contact_force",
+        s.contact_force
+            .iter()
+            .copied()
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    let rows: Vec<Vec<f64>> = (0..3)
+        .map(|i| (0..3).map(|j| s.jacobian[(i, j)]).collect())
+        .collect();
+    d.set_item(
+        "jacobian",
+        PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))?,
+    )?;
     d.set_item("contact_length", s.solution.contact_length)?;
     Ok(d)
 }
@@ -433,6 +451,7 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
         ("highest_mode_hz", r.highest_mode_hz),
         ("dt_max", r.dt_max),
         ("iterations_per_step", r.iterations_per_step),
+        ("stepping_seconds", r.stepping_seconds),
     ] {
         d.set_item(k, v)?;
     }
@@ -441,10 +460,26 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
     d.set_item("first_analysed", r.first_analysed)?;
     d.set_item("refreshes", r.refreshes)?;
     d.set_item("peak_to_peak", r.peak_to_peak.to_vec().into_pyarray(py))?;
-    for (name, (mean, h)) in [("fz", &r.fz_harmonics), ("fx", &r.fx_harmonics), ("my", &r.my_harmonics)] {
+    for (name, (mean, h)) in [
+        ("fz", &r.fz_harmonics),
+        ("fx", &r.fx_harmonics),
+        ("my", &r.my_harmonics),
+    ] {
         d.set_item(format!("{name}_mean"), *mean)?;
-        d.set_item(format!("{name}_amplitude"), h.iter().map(|x| x.amplitude).collect::<Vec<_>>().into_pyarray(py))?;
-        d.set_item(format!("{name}_phase"), h.iter().map(|x| x.phase).collect::<Vec<_>>().into_pyarray(py))?;
+        d.set_item(
+            format!("{name}_amplitude"),
+            h.iter()
+                .map(|x| x.amplitude)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            format!("{name}_phase"),
+            h.iter()
+                .map(|x| x.phase)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
     }
     d.set_item("time", r.time.into_pyarray(py))?;
     d.set_item("fx", r.fx.into_pyarray(py))?;
@@ -479,7 +514,14 @@ fn rolling_setup<'py>(
     max_iterations: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
-    let opts = contact_options(window, node_spacing, n_max, tread_moment, tol, max_iterations);
+    let opts = contact_options(
+        window,
+        node_spacing,
+        n_max,
+        tread_moment,
+        tol,
+        max_iterations,
+    );
     let (setup, kt) = py
         .detach(|| -> tirering_core::Result<_> {
             let s = Setup::new(&t, load, speed, &opts)?;
@@ -493,7 +535,10 @@ fn rolling_setup<'py>(
         .coupled_frequencies(&setup.jacobian);
     d.set_item(
         "coupled_frequencies_hz",
-        w.iter().map(|x| x / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>().into_pyarray(py),
+        w.iter()
+            .map(|x| x / (2.0 * std::f64::consts::PI))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
     Ok(d)
 }
@@ -531,7 +576,14 @@ fn simulate_cases<'py>(
         .map(|c| case_from_dict(c.cast::<PyDict>()?))
         .collect::<PyResult<Vec<_>>>()?;
     let opts = RollingOptions {
-        contact: contact_options(window, node_spacing, n_max, tread_moment, tol, max_iterations),
+        contact: contact_options(
+            window,
+            node_spacing,
+            n_max,
+            tread_moment,
+            tol,
+            max_iterations,
+        ),
         dt,
         analyse_revolutions: revolutions,
         steady_tol,
