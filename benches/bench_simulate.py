@@ -32,8 +32,9 @@ def node_forces(t, phi, u, r_l, x_tip, h, kn, kt):
     us = r_l * ce + x_tip * se - (t.R + ub) * cb - vb * sb
     vs = -r_l * se + x_tip * ce + (t.R + ub) * sb - vb * cb
     fn, ft = kn * (us - h), kt * vs
-    q = np.stack([(fn * cb - ft * sb) / t.R, (fn * sb + ft * cb) / t.R,
-                  (us * ft - vs * fn) / t.R**2], axis=1)
+    q = np.stack(
+        [(fn * cb - ft * sb) / t.R, (fn * sb + ft * cb) / t.R, (us * ft - vs * fn) / t.R**2], axis=1
+    )
     dus = np.stack([-cb, -sb, vs], axis=1)
     dvs = np.stack([sb, -cb, -us], axis=1)
     dfn, dft = kn[:, None] * dus, kt * dvs
@@ -68,8 +69,9 @@ def contact(t, tmat, phi, u, r_l, x_tip, h, kn, kt, tol=1e-10, max_it=50):
         u = u_new
         proposed = node_forces(t, phi, u, r_l, x_tip, h, kn, kt)[0] < h
         if np.array_equal(proposed, active) and du < tol:
-            res = node_forces(t, phi[active], u[active], r_l, x_tip[active], h[active],
-                              kn[active], kt)[3].sum(axis=0)
+            res = node_forces(
+                t, phi[active], u[active], r_l, x_tip[active], h[active], kn[active], kt
+            )[3].sum(axis=0)
             return u, res
         active = proposed
     raise RuntimeError("numpy peer contact did not converge")
@@ -85,8 +87,11 @@ def peer_revolution(tire, st, sim, m_a, y1):
     tmat = numpy_kernel(tire, omega, phi, 100) - numpy_kernel(tire, omega, phi, 1)
     mass = np.array([tire.m_b + m_a, tire.m_b + m_a, tire.I_b + m_a * r_ua**2])
     k = np.array([tire.k_bx, tire.k_bz, tire.k_bt])
-    c = 2 * np.array([tire.zeta_bx, tire.zeta_bz, tire.zeta_bt]) * np.sqrt(
-        k * np.array([tire.m_b, tire.m_b, tire.I_b]))
+    c = (
+        2
+        * np.array([tire.zeta_bx, tire.zeta_bz, tire.zeta_bt])
+        * np.sqrt(k * np.array([tire.m_b, tire.m_b, tire.I_b]))
+    )
     jac = st["jacobian"]
     k_eff = np.diag(k) - jac + np.diag(2 * c / dt + 4 * mass / dt**2)
     kn0 = np.full(len(phi), tire.k_tread_n * ds)
@@ -139,15 +144,19 @@ def main() -> None:
     err = np.max(np.abs(fz_peer - sim.history_fz[: n + 1]))
     assert err < 1e-4, f"peer and core disagree by {err} N"
 
-    print(f"one revolution at 120 km/h: {n} steps of dt = {sim.dt:.3e} s, "
-          f"{sim.revolutions} revolutions to steady state")
+    print(
+        f"one revolution at 120 km/h: {n} steps of dt = {sim.dt:.3e} s, "
+        f"{sim.revolutions} revolutions to steady state"
+    )
     print(f"spindle Fz over the first revolution: peer vs core max |diff| = {err:.2e} N")
     print(f"{'':28s} {'per step (us)':>14s} {'per revolution (ms)':>20s}")
     print(f"{'numpy peer':28s} {t_peer / n * 1e6:14.1f} {t_peer * 1e3:20.1f}")
     print(f"{'tirering core':28s} {per_step_core * 1e6:14.1f} {per_rev_core * 1e3:20.2f}")
     print(f"ratio (peer / core): {t_peer / per_rev_core:.1f}x")
-    print(f"tirering simulate() wall time incl. setup: {t_total:.3f} s "
-          f"(coupled static setup alone: {t_setup:.3f} s)")
+    print(
+        f"tirering simulate() wall time incl. setup: {t_total:.3f} s "
+        f"(coupled static setup alone: {t_setup:.3f} s)"
+    )
 
 
 if __name__ == "__main__":

@@ -133,8 +133,11 @@ def test_rim_runout_with_mounting_angle_equals_tire_runout(tire):
     np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-4)
     # match mounting: rim high point opposite the tire high point cancels order 1
     c = tr.simulate(
-        tire, 60.0, runout=tr.Runout.harmonic(Y, 0.0),
-        rim_runout=tr.Runout.harmonic(Y, 0.0), mounting_angle=math.pi,
+        tire,
+        60.0,
+        runout=tr.Runout.harmonic(Y, 0.0),
+        rim_runout=tr.Runout.harmonic(Y, 0.0),
+        mounting_angle=math.pi,
     )
     assert c.harmonics("fz").amplitude[0] < 1e-3 * a.harmonics("fz").amplitude[0]
 
@@ -213,7 +216,9 @@ def test_sampled_runout_time_ordered_and_csv(tmp_path):
     np.testing.assert_allclose(a.cos, b.cos, atol=1e-18)
     np.testing.assert_allclose(a.sin, b.sin, atol=1e-18)
     path = tmp_path / "runout.csv"
-    path.write_text("angle_deg,runout_m\n" + "".join(f"{30 * i},{float(v)!r}\n" for i, v in enumerate(y)))
+    path.write_text(
+        "angle_deg,runout_m\n" + "".join(f"{30 * i},{float(v)!r}\n" for i, v in enumerate(y))
+    )
     c = tr.Runout.from_csv(path)
     np.testing.assert_allclose(c.cos, a.cos, atol=1e-18)
     assert c(0.4) == pytest.approx(Y, rel=1e-12)

@@ -8,7 +8,9 @@ import pytest
 import tirering as tr
 from tirering.tir import read_tir, vertical_stiffness_report
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "MagicFormula61_Parameters.tir"
+SHARED = (
+    Path(__file__).resolve().parents[1].parent / "shared" / "data" / "MagicFormula61_Parameters.tir"
+)
 FIXTURE = Path(__file__).parent / "data" / "small_rigid_ring.tir"
 
 

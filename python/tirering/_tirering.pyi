@@ -22,6 +22,9 @@ __all__ = [
     "modal_block",
     "flexibility_matrix",
     "solve_contact",
+    "fourier_from_samples",
+    "rolling_setup",
+    "simulate_cases",
     "_raise_core_error",
 ]
 
@@ -58,4 +61,38 @@ def solve_contact(
     max_iterations: int = 50,
     method: str = "newton",
 ) -> dict[str, Any]: ...
+def fourier_from_samples(
+    values: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def rolling_setup(
+    tire: Any,
+    load: float,
+    speed: float,
+    *,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    n_max: int = 100,
+    tread_moment: bool = True,
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+) -> dict[str, Any]: ...
+def simulate_cases(
+    tire: Any,
+    load: float,
+    speed: float,
+    cases: list[dict[str, Any]],
+    *,
+    dt: float | None = None,
+    revolutions: int = 2,
+    steady_tol: float = 1e-4,
+    max_revolutions: int = 400,
+    n_harmonics: int = 10,
+    with_contact: bool = True,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    n_max: int = 100,
+    tread_moment: bool = True,
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
 def _raise_core_error(kind: str) -> None: ...

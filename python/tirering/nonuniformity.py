@@ -87,7 +87,9 @@ class _Fourier:
         time order runs in decreasing theta: pass ``time_ordered=True``."""
         arr = np.asarray(values, dtype=float)
         if arr.ndim != 1:
-            raise parameter_error(cls._name, arr.shape, "a 1-D array of samples over one revolution")
+            raise parameter_error(
+                cls._name, arr.shape, "a 1-D array of samples over one revolution"
+            )
         if arr.size < 3:
             raise parameter_error(cls._name, arr.size, "at least 3 samples")
         if not np.all(np.isfinite(arr)):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import matplotlib
 
@@ -69,4 +70,91 @@ def load_deflection(
     lines = ax.get_lines() + ax2.get_lines()
     ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="upper left")
     ax.set_title("Standalone ring on a flat road: load–deflection")
+    return fig
+
+
+def runout_trace(runout: Any, title: str = "Radial run-out (paper Fig. 4a)") -> Figure:
+    """A run-out (a callable of the material angle) over one revolution, in mm."""
+    theta = np.linspace(0.0, 2 * np.pi, 721)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6), constrained_layout=True)
+    ax.plot(np.degrees(theta), np.asarray(runout(theta)) * 1e3)
+    ax.set_xlabel("material angle theta (deg)")
+    ax.set_ylabel("run-out (mm)")
+    ax.set_xlim(0, 360)
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
+    return fig
+
+
+def force_per_revolution(
+    results: Mapping[str, Any],
+    signal: str = "fz",
+    title: str = "Radial force variation per revolution (paper Fig. 4b)",
+) -> Figure:
+    """Force minus mean over the first analysed revolution against wheel angle."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8), constrained_layout=True)
+    for label, r in results.items():
+        n = r.steps_per_rev
+        y = getattr(r, signal)[:n]
+        psi = np.degrees(r.psi[:n] - r.psi[0])
+        ax.plot(psi, y - y.mean(), label=label)
+    ax.set_xlabel("wheel angle psi (deg)")
+    ax.set_ylabel(f"{'Fz' if signal == 'fz' else 'Fx'} - mean (N)")
+    ax.set_xlim(0, 360)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    return fig
+
+
+def harmonic_vs_speed(
+    table: pd.DataFrame, cases: dict[str, str], order: int = 1, title: str = ""
+) -> Figure:
+    """Peak-to-peak of harmonic ``order`` of Fz (solid) and Fx (dashed) against speed,
+    one colour per case; ``cases`` maps the table's case names to legend labels."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
+    for i, (case, label) in enumerate(cases.items()):
+        d = table[(table.case == case) & table.ok].sort_values("speed_kmh")
+        ax.plot(d.speed_kmh, d[f"fz_h{order}_pp"], "-o", ms=3, color=f"C{i}", label=f"{label}: Fz")
+        ax.plot(d.speed_kmh, d[f"fx_h{order}_pp"], "--s", ms=3, color=f"C{i}", label=f"{label}: Fx")
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel(f"H{order} peak-to-peak (N)")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return fig
+
+
+def fx_fz_diagram(
+    results: Mapping[str, Any], title: str = "Spindle force diagram (paper Fig. 6)"
+) -> Figure:
+    """Fx - mean against Fz - mean over one revolution (ISO axes), one loop per result."""
+    fig, ax = plt.subplots(figsize=(5.6, 5.2), constrained_layout=True)
+    for label, r in results.items():
+        n = r.steps_per_rev
+        fx = r.fx[:n]
+        fz = r.fz[:n]
+        ax.plot(fx - fx.mean(), fz - fz.mean(), label=label)
+    ax.set_xlabel("Fx - mean (N)  [forward +]")
+    ax.set_ylabel("Fz - mean (N)  [up +]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return fig
+
+
+def crossover_vs_angle(
+    angles_deg: list[float],
+    crossovers: list[float],
+    title: str = "Speed where H1 of Fx overtakes Fz (paper Fig. 7)",
+) -> Figure:
+    """Crossover speed against the unbalance angle relative to the run-out high point."""
+    fig, ax = plt.subplots(figsize=(5.6, 3.6), constrained_layout=True)
+    ax.plot(angles_deg, crossovers, "o-")
+    ax.set_xlabel("unbalance angle - run-out high point (deg)")
+    ax.set_ylabel("crossover speed (km/h)")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
     return fig

@@ -141,8 +141,12 @@ def _options(
     window: float,
     node_spacing: float,
 ) -> dict[str, Any]:
-    for name, v in (("revolutions", revolutions), ("max_revolutions", max_revolutions),
-                    ("n_harmonics", n_harmonics), ("n_max", n_max)):
+    for name, v in (
+        ("revolutions", revolutions),
+        ("max_revolutions", max_revolutions),
+        ("n_harmonics", n_harmonics),
+        ("n_max", n_max),
+    ):
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise parameter_error(name, v, "a non-negative integer")
     if dt is not None and (isinstance(dt, bool) or not isinstance(dt, int | float)):
@@ -161,8 +165,10 @@ def _options(
 
 
 def _speed(speed_kmh: Any) -> float:
-    if isinstance(speed_kmh, bool) or not isinstance(speed_kmh, int | float) or not (
-        math.isfinite(speed_kmh) and speed_kmh > 0
+    if (
+        isinstance(speed_kmh, bool)
+        or not isinstance(speed_kmh, int | float)
+        or not (math.isfinite(speed_kmh) and speed_kmh > 0)
     ):
         raise parameter_error("speed_kmh", speed_kmh, "finite and > 0 km/h")
     return float(speed_kmh)
@@ -220,8 +226,17 @@ def simulate_cases(
     in parallel in the core. A failed case is returned as its exception; the others
     are kept."""
     speed = _speed(speed_kmh)
-    opts = _options(dt, revolutions, steady_tol, max_revolutions, n_harmonics, contact,
-                    n_max, window, node_spacing)
+    opts = _options(
+        dt,
+        revolutions,
+        steady_tol,
+        max_revolutions,
+        n_harmonics,
+        contact,
+        n_max,
+        window,
+        node_spacing,
+    )
     setup, out = _tirering.simulate_cases(
         tire, float(load), speed * KMH, [c.to_core() for c in cases], **opts
     )
@@ -262,9 +277,19 @@ def simulate(
     leaves the belt on its rim springs alone (for checks)."""
     case = Case(unbalance, counterbalance, runout, stiffness_variation, rim_runout, mounting_angle)
     (r,) = simulate_cases(
-        tire, speed_kmh, [case], load=load, dt=dt, revolutions=revolutions,
-        steady_tol=steady_tol, max_revolutions=max_revolutions, n_harmonics=n_harmonics,
-        contact=contact, n_max=n_max, window=window, node_spacing=node_spacing,
+        tire,
+        speed_kmh,
+        [case],
+        load=load,
+        dt=dt,
+        revolutions=revolutions,
+        steady_tol=steady_tol,
+        max_revolutions=max_revolutions,
+        n_harmonics=n_harmonics,
+        contact=contact,
+        n_max=n_max,
+        window=window,
+        node_spacing=node_spacing,
     )
     if isinstance(r, Exception):
         raise r
@@ -285,8 +310,14 @@ def speed_sweep(
     ``*_h{k}_pp`` harmonic peak-to-peak (2 A_k), ``*_h1_phase`` in rad. Without
     ``cases``, the keyword arguments of :func:`simulate` describe the one case. A
     failed speed is recorded with ``ok=False`` and its ``error``."""
-    case_keys = {"unbalance", "counterbalance", "runout", "stiffness_variation", "rim_runout",
-                 "mounting_angle"}
+    case_keys = {
+        "unbalance",
+        "counterbalance",
+        "runout",
+        "stiffness_variation",
+        "rim_runout",
+        "mounting_angle",
+    }
     case_kw = {k: v for k, v in case_and_options.items() if k in case_keys}
     opts = {k: v for k, v in case_and_options.items() if k not in case_keys}
     named = dict(cases) if cases is not None else {"": Case(**case_kw)}
@@ -296,7 +327,9 @@ def speed_sweep(
     speeds = [float(s) for s in speeds_kmh]
     for speed in tqdm(speeds, desc="speed sweep", unit="speed", disable=not progress):
         try:
-            results: list[Any] = simulate_cases(tire, speed, list(named.values()), load=load, **opts)
+            results: list[Any] = simulate_cases(
+                tire, speed, list(named.values()), load=load, **opts
+            )
         except (ParameterError, ConvergenceError) as e:
             results = [e] * len(named)
         for name, r in zip(named, results, strict=True):

@@ -58,7 +58,7 @@ def read_tir(path: str | Path) -> dict[str, dict[str, float | str]]:
         key, value = m.group(1).upper(), m.group(2)
         if value.startswith("'"):
             end = value.find("'", 1)
-            sections.setdefault(current, {})[key] = value[1:end if end > 0 else None].strip()
+            sections.setdefault(current, {})[key] = value[1 : end if end > 0 else None].strip()
             continue
         value = value.split("$", 1)[0].strip()
         try:

@@ -87,7 +87,8 @@ class Tire:
     @classmethod
     def paper_205_55r16(cls) -> Tire:
         """The paper's 205/55R16 tire (SPEC §2; k'_E = k_Es/h0, k'_G = k_Gs/h0)."""
-        return cls(**_tirering.paper_tire(), name="paper 205/55R16")
+        values: dict[str, Any] = dict(_tirering.paper_tire())
+        return cls(**values, name="paper 205/55R16")
 
     @classmethod
     def from_tir(cls, path: str | Path, base: Tire | None = None) -> Tire:

@@ -365,6 +365,8 @@ impl<'a> ContactProblem<'a> {
         let mut cycling = false;
         let mut last_du = f64::INFINITY;
         let mut restarted = false;
+        let mut flips = vec![0u8; n];
+        let mut pinned = vec![false; n];
         for iteration in 1..=max_iterations {
             let mut nodes: Vec<usize> = (0..n).filter(|&j| active[j]).collect();
             if nodes.is_empty() && !restarted {
@@ -416,7 +418,22 @@ impl<'a> ContactProblem<'a> {
             if !du.is_finite() {
                 break;
             }
-            let proposed = self.active_set(road, &state.u);
+            let mut proposed = self.active_set(road, &state.u);
+            // A node that keeps flipping has no consistent state in this model: in
+            // contact its tangential (adhesion) force lifts it off, released it
+            // penetrates. It sits at the contact boundary with a vanishing normal
+            // force; release it for good (the penetration left is below its last flip).
+            for j in 0..n {
+                if proposed[j] != active[j] {
+                    flips[j] += 1;
+                    if flips[j] >= 3 {
+                        pinned[j] = true;
+                    }
+                }
+                if pinned[j] {
+                    proposed[j] = false;
+                }
+            }
             if proposed == active && du < tol {
                 state.active = active;
                 let residual = self.residual(road, state);
