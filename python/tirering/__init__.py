@@ -19,7 +19,16 @@ from .modal import (
     point_load_stiffness,
 )
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
-from .rolling import Case, SimulationResult, simulate, simulate_cases, speed_sweep, static_state
+from .rolling import (
+    Case,
+    SimulationResult,
+    SteadyHarmonics,
+    simulate,
+    simulate_cases,
+    speed_sweep,
+    static_state,
+    steady_harmonics,
+)
 from .tire import FIELD_DOCS, Tire
 
 __version__ = "0.1.0"
@@ -35,6 +44,8 @@ __all__ = [
     "simulate_cases",
     "speed_sweep",
     "static_state",
+    "steady_harmonics",
+    "SteadyHarmonics",
     "ContactResult",
     "ConvergenceError",
     "ParameterError",

@@ -25,6 +25,8 @@ __all__ = [
     "fourier_from_samples",
     "rolling_setup",
     "simulate_cases",
+    "montecarlo_batch",
+    "linear_response",
     "_raise_core_error",
 ]
 
@@ -95,4 +97,36 @@ def simulate_cases(
     tol: float = 1e-10,
     max_iterations: int = 50,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
+def montecarlo_batch(
+    tire: Any,
+    load: float,
+    speeds: list[float],
+    study: dict[str, Any],
+    seed: int,
+    start: int,
+    stop: int,
+    *,
+    threads: int | None = None,
+    n_harmonics: int = 10,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    n_max: int = 100,
+    tread_moment: bool = True,
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+) -> dict[str, Any]: ...
+def linear_response(
+    tire: Any,
+    load: float,
+    speed: float,
+    case: dict[str, Any],
+    *,
+    n_harmonics: int = 10,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+    n_max: int = 100,
+    tread_moment: bool = True,
+    tol: float = 1e-10,
+    max_iterations: int = 50,
+) -> dict[str, Any]: ...
 def _raise_core_error(kind: str) -> None: ...

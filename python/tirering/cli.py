@@ -32,6 +32,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--tire", help="tire TOML file (default: the paper's 205/55R16)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--speeds", help="comma-separated speeds in km/h (default: 10,20,...,200)")
+    p = sub.add_parser("montecarlo", help="run a Monte-Carlo study (TOML) into Parquet")
+    p.add_argument("study", help="study TOML file")
+    p.add_argument("--out", required=True, help="output .parquet (resumes from <out>.parts)")
+    p.add_argument("--n", type=int, default=10_000, help="samples (default 10000)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--chunk-size", type=int, default=10_000)
+    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--scheduler", help="dask.distributed scheduler address (default: local)")
+    p.add_argument("--quiet", action="store_true")
     p = sub.add_parser("frequencies", help="print ring wave frequencies (Hz)")
     p.add_argument("--n-max", type=int, default=6)
     p.add_argument("--speed-kmh", type=float, default=0.0)
@@ -42,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--tire")
     args = parser.parse_args(argv)
     try:
-        tire = _load_tire(args.tire)
+        tire = _load_tire(getattr(args, "tire", None))
         if args.command == "reproduce":
             kw = {}
             if args.speeds:
@@ -53,6 +62,43 @@ def main(argv: Sequence[str] | None = None) -> int:
             df = reproduce(Path(args.out), tire, quiet=args.quiet, **kw)
             print(df.to_string(index=False))
             print(f"wrote figures and tables to {Path(args.out).resolve()}")
+        elif args.command == "montecarlo":
+            from . import montecarlo as mc
+
+            study = mc.Study.from_toml(args.study)
+            df = mc.run(
+                study,
+                args.n,
+                args.seed,
+                chunk_size=args.chunk_size,
+                out=args.out,
+                threads=args.threads,
+                progress=not args.quiet,
+                backend="dask" if args.scheduler else "local",
+                client=args.scheduler,
+            )
+            print(
+                mc.percentiles(
+                    df,
+                    [
+                        c
+                        for c in study.output_columns()
+                        if "h1" in c or c.endswith("s_pp") or c in ("fz_pp", "fx_pp")
+                    ],
+                    q=(0.5, 0.9, 0.99),
+                ).to_string(index=False)
+            )
+            stem = Path(args.out).with_suffix("")
+            if study.limits:
+                ex = mc.exceedance(df, study.limits)
+                print(ex.to_string(index=False))
+                ex.to_csv(f"{stem}_exceedance.csv", index=False)
+                fig = mc.exceedance_plot(ex)
+                fig.savefig(f"{stem}_exceedance.png", dpi=120)
+                first = next(iter(study.limits))
+                fig = mc.histogram(df, first, max(study.speeds_kmh), study.limits[first])
+                fig.savefig(f"{stem}_histogram.png", dpi=120)
+            print(f"wrote {len(df)} rows to {Path(args.out).resolve()}")
         elif args.command == "frequencies":
             omega = args.speed_kmh / 3.6 / tire.free_radius
             print(natural_frequencies(tire, n_max=args.n_max, omega=omega).to_string(index=False))

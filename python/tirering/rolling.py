@@ -351,3 +351,42 @@ def static_state(tire: Tire, load: float = 4000.0, speed_kmh: float = 0.0, **opt
     if isinstance(speed_kmh, bool) or not math.isfinite(speed_kmh) or speed_kmh < 0:
         raise parameter_error("speed_kmh", speed_kmh, "finite and >= 0 km/h")
     return dict(_tirering.rolling_setup(tire, float(load), float(speed_kmh) * KMH, **options))
+
+
+@dataclass(frozen=True)
+class SteadyHarmonics:
+    """Spindle-force harmonics from the linearised frequency-domain model (the fast
+    solver of Monte-Carlo studies); same conventions as :class:`SimulationResult`."""
+
+    speed_kmh: float
+    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
+    _pp: Mapping[str, float]
+
+    harmonics = SimulationResult.harmonics
+    mean = SimulationResult.mean
+    peak_to_peak = SimulationResult.peak_to_peak
+
+
+def steady_harmonics(
+    tire: Tire,
+    speed_kmh: float,
+    load: float = 4000.0,
+    *,
+    unbalance: Unbalance | None = None,
+    counterbalance: bool = False,
+    runout: Runout | None = None,
+    stiffness_variation: StiffnessVariation | None = None,
+    rim_runout: Runout | None = None,
+    mounting_angle: float = 0.0,
+    n_harmonics: int = 10,
+) -> SteadyHarmonics:
+    """Steady spindle-force harmonics by the coupled model linearised about its static
+    rolling state and solved per harmonic (milliseconds once the per-speed model is
+    built and cached; within 1 % of :func:`simulate` for H1 at the paper's settings)."""
+    case = Case(unbalance, counterbalance, runout, stiffness_variation, rim_runout, mounting_angle)
+    d = _tirering.linear_response(
+        tire, float(load), _speed(speed_kmh) * KMH, case.to_core(), n_harmonics=n_harmonics
+    )
+    harm = {s: (d[f"{s}_mean"], d[f"{s}_amplitude"], d[f"{s}_phase"]) for s in SIGNALS}
+    pp = dict(zip(("fx", "fz", "my"), (float(x) for x in d["peak_to_peak"]), strict=True))
+    return SteadyHarmonics(float(speed_kmh), harm, pp)

@@ -8,7 +8,9 @@ pub mod contact;
 pub mod error;
 pub mod flexibility;
 pub mod linalg;
+pub mod linear;
 pub mod modal;
+pub mod montecarlo;
 pub mod params;
 
 pub use error::{Error, Result};

@@ -218,9 +218,9 @@ impl NonUniformity {
         }
         // The stiffness factor 1 + e(theta) must stay positive all round.
         if !self.stiffness.is_zero() {
-            let worst = (0..720)
-                .map(|i| self.stiffness.eval(2.0 * PI * i as f64 / 720.0))
-                .fold(f64::INFINITY, f64::min);
+            let mut values = [0.0; 720];
+            self.stiffness.eval_grid(0.0, 2.0 * PI / 720.0, &mut values);
+            let worst = values.iter().copied().fold(f64::INFINITY, f64::min);
             if worst <= -1.0 {
                 return Err(Error::invalid(
                     "stiffness_variation",

@@ -131,6 +131,42 @@ impl Tire {
         ]
     }
 
+    /// Set a field by its public (Python) name; an unknown name is an error.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+        let slot = match name {
+            "b" => &mut self.b,
+            "h" => &mut self.h,
+            "rho" => &mut self.rho,
+            "R" => &mut self.r,
+            "p0" => &mut self.p0,
+            "EI" => &mut self.ei,
+            "k_u" => &mut self.k_u,
+            "k_v" => &mut self.k_v,
+            "c_u" => &mut self.c_u,
+            "c_v" => &mut self.c_v,
+            "h0" => &mut self.h0,
+            "k_tread_n" => &mut self.k_tread_n,
+            "k_tread_t" => &mut self.k_tread_t,
+            "m_b" => &mut self.m_b,
+            "k_bx" => &mut self.k_bx,
+            "k_bz" => &mut self.k_bz,
+            "k_bt" => &mut self.k_bt,
+            "I_b" => &mut self.i_b,
+            "zeta_bx" => &mut self.zeta_bx,
+            "zeta_bz" => &mut self.zeta_bz,
+            "zeta_bt" => &mut self.zeta_bt,
+            "R_c" => &mut self.r_c,
+            _ => return Err(Error::invalid(name, value, "the name of a Tire field")),
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// Value of a field by its public name.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.fields().iter().find(|f| f.0 == name).map(|f| f.1)
+    }
+
     /// Validate every field (SPEC §8): all finite; c_u, c_v, zeta_*, EI, p0, k_u, k_v
     /// may be zero; all others strictly positive; h0 < R and h < R; k_u + k_v > 0
     /// (otherwise the ring has no support at all).

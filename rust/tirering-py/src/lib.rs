@@ -15,8 +15,12 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use error::{ConvergenceError, IntoPyResult, ParameterError};
+use std::sync::{Arc, Mutex, OnceLock};
 use tirering_core::contact::{self, ContactOptions, Control, Method, RollingRadius, Speed};
 use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
+
+use tirering_core::linear::LinearModel;
+use tirering_core::montecarlo::{self, Dist, HarmonicSpec, Study};
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
 use tirering_core::rolling::{self, RollingOptions, Setup, Simulation};
 use tirering_core::{Tire, modal};
@@ -616,6 +620,336 @@ fn simulate_cases<'py>(
     Ok((setup_dict(py, &setup)?, out))
 }
 
+type ModelKey = (Vec<u64>, u64, u64, usize, [u64; 5]);
+
+/// Linear models per (tire, load, speed, harmonics, options), kept for the life of the
+/// process so that every batch of a study (and every Dask task on a worker) builds them
+/// once.
+fn model_cache() -> &'static Mutex<HashMap<ModelKey, Arc<LinearModel>>> {
+    static CACHE: OnceLock<Mutex<HashMap<ModelKey, Arc<LinearModel>>>> = OnceLock::new();
+    CACHE.get_or_init(|| Mutex::new(HashMap::new()))
+}
+
+fn linear_models(
+    tire: &Tire,
+    load: f64,
+    speeds: &[f64],
+    n: usize,
+    opts: &ContactOptions,
+) -> tirering_core::Result<Vec<Arc<LinearModel>>> {
+    use rayon::prelude::*;
+    let tire_bits: Vec<u64> = tire.fields().iter().map(|f| f.1.to_bits()).collect();
+    let obits = [
+        opts.window.to_bits(),
+        opts.node_spacing.to_bits(),
+        opts.n_max as u64,
+        opts.tol.to_bits(),
+        opts.tread_moment as u64,
+    ];
+    let key = |v: f64| (tire_bits.clone(), load.to_bits(), v.to_bits(), n, obits);
+    let missing: Vec<f64> = {
+        let cache = model_cache().lock().expect("model cache poisoned");
+        speeds
+            .iter()
+            .copied()
+            .filter(|v| !cache.contains_key(&key(*v)))
+            .collect()
+    };
+    let built: Vec<(f64, tirering_core::Result<LinearModel>)> = missing
+        .par_iter()
+        .map(|&v| {
+            (
+                v,
+                Setup::new(tire, load, v, opts).and_then(|s| LinearModel::new(&s, n)),
+            )
+        })
+        .collect();
+    let mut cache = model_cache().lock().expect("model cache poisoned");
+    for (v, m) in built {
+        cache.insert(key(v), Arc::new(m?));
+    }
+    Ok(speeds.iter().map(|v| cache[&key(*v)].clone()).collect())
+}
+
+fn dist_from(obj: &Bound<'_, PyAny>) -> PyResult<Dist> {
+    let (kind, a, b): (String, f64, f64) = obj.extract()?;
+    Ok(match kind.as_str() {
+        "constant" => Dist::Constant(a),
+        "normal" => Dist::Normal { mean: a, sd: b },
+        "uniform" => Dist::Uniform { lo: a, hi: b },
+        "rayleigh" => Dist::Rayleigh { scale: a },
+        "lognormal" => Dist::LogNormal { mu: a, sigma: b },
+        other => {
+            return Err(ParameterError::new_err(format!(
+                "unknown distribution {other:?}"
+            )));
+        }
+    })
+}
+
+fn harmonics_from(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Vec<HarmonicSpec>> {
+    let Some(list) = d.get_item(key)? else {
+        return Ok(Vec::new());
+    };
+    list.cast::<PyList>()?
+        .iter()
+        .map(|h| {
+            let (order, amp, ang): (usize, Bound<'_, PyAny>, Bound<'_, PyAny>) = h.extract()?;
+            Ok(HarmonicSpec {
+                order,
+                amplitude: dist_from(&amp)?,
+                angle: dist_from(&ang)?,
+            })
+        })
+        .collect()
+}
+
+fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
+    let get = |k: &str| -> PyResult<Dist> {
+        match d.get_item(k)? {
+            Some(v) => dist_from(&v),
+            None => Ok(Dist::Constant(0.0)),
+        }
+    };
+    Ok(Study {
+        unbalance_mass: get("unbalance_mass")?,
+        unbalance_angle: get("unbalance_angle")?,
+        counterbalance: match d.get_item("counterbalance")? {
+            Some(v) => v.extract()?,
+            None => false,
+        },
+        runout: harmonics_from(d, "runout")?,
+        rim_runout: harmonics_from(d, "rim_runout")?,
+        mounting_angle: get("mounting_angle")?,
+        stiffness: harmonics_from(d, "stiffness_variation")?,
+        tire_scatter: match d.get_item("tire_scatter")? {
+            Some(list) => list
+                .cast::<PyList>()?
+                .iter()
+                .map(|item| {
+                    let (name, dist): (String, Bound<'_, PyAny>) = item.extract()?;
+                    Ok((name, dist_from(&dist)?))
+                })
+                .collect::<PyResult<Vec<_>>>()?,
+            None => Vec::new(),
+        },
+    })
+}
+
+/// One Monte-Carlo batch: samples `start..stop` of `study` (a dict of distribution
+/// tuples) under `seed`, evaluated with the linearised model at each speed (m/s).
+/// Runs in a rayon pool of `threads` threads (default: all cores), GIL released.
+/// Returns a dict: index, inputs (n x m), input_names, and per speed s the arrays
+/// fz_pp[s], fx_pp[s] (n x K, harmonic peak-to-peak), fz_total_pp[s], fx_total_pp[s]
+/// (n) and error[s] (list of str or None).
+#[pyfunction]
+#[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
+    n_harmonics=10, window=0.4, node_spacing=0.002, n_max=100, tread_moment=true,
+    tol=1e-10, max_iterations=50))]
+#[allow(clippy::too_many_arguments)]
+fn montecarlo_batch<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    load: f64,
+    speeds: Vec<f64>,
+    study: &Bound<'py, PyDict>,
+    seed: u64,
+    start: u64,
+    stop: u64,
+    threads: Option<usize>,
+    n_harmonics: usize,
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    let st = study_from(study)?;
+    if stop < start {
+        return Err(ParameterError::new_err(format!(
+            "stop = {stop} must be >= start = {start}"
+        )));
+    }
+    if threads == Some(0) {
+        return Err(ParameterError::new_err(
+            "parameter `threads` = 0 is invalid: allowed >= 1",
+        ));
+    }
+    let opts = contact_options(
+        window,
+        node_spacing,
+        n_max,
+        tread_moment,
+        tol,
+        max_iterations,
+    );
+    let run = || -> tirering_core::Result<(Vec<String>, Vec<montecarlo::SampleResult>)> {
+        t.validate()?;
+        st.validate(n_harmonics)?;
+        for &v in &speeds {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(tirering_core::Error::invalid("speeds", v, "finite and > 0"));
+            }
+        }
+        if !st.tire_scatter.is_empty() {
+            let r = montecarlo::run_batch_scatter(
+                &st,
+                &t,
+                load,
+                &speeds,
+                n_harmonics,
+                &opts,
+                seed,
+                start,
+                stop,
+            );
+            return Ok((st.input_names(), r));
+        }
+        let models: Vec<LinearModel> = linear_models(&t, load, &speeds, n_harmonics, &opts)?
+            .iter()
+            .map(|m| (**m).clone())
+            .collect();
+        Ok((
+            st.input_names(),
+            montecarlo::run_batch(&st, &models, seed, start, stop),
+        ))
+    };
+    let (names, results) = py
+        .detach(|| -> tirering_core::Result<_> {
+            match threads {
+                Some(n) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| tirering_core::Error::invalid("threads", n as f64, e.to_string()))?
+                    .install(run),
+                None => run(),
+            }
+        })
+        .py()?;
+    let n = results.len();
+    let m = names.len();
+    let d = PyDict::new(py);
+    d.set_item(
+        "index",
+        results
+            .iter()
+            .map(|r| r.index)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    let inputs: Vec<Vec<f64>> = results.iter().map(|r| r.inputs.clone()).collect();
+    d.set_item(
+        "inputs",
+        if n == 0 {
+            numpy::PyArray2::<f64>::zeros(py, [0, m], false)
+        } else {
+            PyArray2::from_vec2(py, &inputs).map_err(|e| PyValueError::new_err(e.to_string()))?
+        },
+    )?;
+    d.set_item("input_names", names)?;
+    let k = n_harmonics;
+    for s in 0..speeds.len() {
+        let mut fz = vec![vec![f64::NAN; k]; n];
+        let mut fx = vec![vec![f64::NAN; k]; n];
+        let mut fzt = vec![f64::NAN; n];
+        let mut fxt = vec![f64::NAN; n];
+        let mut err: Vec<Option<String>> = vec![None; n];
+        for (i, r) in results.iter().enumerate() {
+            match &r.outputs[s] {
+                Ok(o) => {
+                    fz[i] = o.fz_pp.clone();
+                    fx[i] = o.fx_pp.clone();
+                    fzt[i] = o.fz_total_pp;
+                    fxt[i] = o.fx_total_pp;
+                }
+                Err(e) => err[i] = Some(e.clone()),
+            }
+        }
+        let arr2 = |v: Vec<Vec<f64>>| -> PyResult<Bound<'py, PyArray2<f64>>> {
+            if v.is_empty() {
+                Ok(numpy::PyArray2::<f64>::zeros(py, [0, k], false))
+            } else {
+                PyArray2::from_vec2(py, &v).map_err(|e| PyValueError::new_err(e.to_string()))
+            }
+        };
+        d.set_item(format!("fz_pp[{s}]"), arr2(fz)?)?;
+        d.set_item(format!("fx_pp[{s}]"), arr2(fx)?)?;
+        d.set_item(format!("fz_total_pp[{s}]"), fzt.into_pyarray(py))?;
+        d.set_item(format!("fx_total_pp[{s}]"), fxt.into_pyarray(py))?;
+        d.set_item(format!("error[{s}]"), err)?;
+    }
+    Ok(d)
+}
+
+/// Spindle-force harmonics of one case by the linearised frequency-domain model
+/// (SPEC-consistent with `simulate_cases`): returns (setup dict, result dict) with
+/// fz/fx/my _mean, _amplitude, _phase and peak_to_peak [fx, fz, my].
+#[pyfunction]
+#[pyo3(signature = (tire, load, speed, case, *, n_harmonics=10, window=0.4,
+    node_spacing=0.002, n_max=100, tread_moment=true, tol=1e-10, max_iterations=50))]
+#[allow(clippy::too_many_arguments)]
+fn linear_response<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    load: f64,
+    speed: f64,
+    case: &Bound<'py, PyDict>,
+    n_harmonics: usize,
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    let nu = case_from_dict(case)?;
+    let opts = contact_options(
+        window,
+        node_spacing,
+        n_max,
+        tread_moment,
+        tol,
+        max_iterations,
+    );
+    let r = py
+        .detach(|| -> tirering_core::Result<_> {
+            t.validate()?;
+            if !(speed.is_finite() && speed > 0.0) {
+                return Err(tirering_core::Error::invalid(
+                    "speed",
+                    speed,
+                    "finite and > 0 m/s",
+                ));
+            }
+            let models = linear_models(&t, load, &[speed], n_harmonics, &opts)?;
+            models[0].response(&nu)
+        })
+        .py()?;
+    let d = PyDict::new(py);
+    for (name, (mean, h)) in [("fz", &r.fz), ("fx", &r.fx), ("my", &r.my)] {
+        d.set_item(format!("{name}_mean"), *mean)?;
+        d.set_item(
+            format!("{name}_amplitude"),
+            h.iter()
+                .map(|x| x.amplitude)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            format!("{name}_phase"),
+            h.iter()
+                .map(|x| x.phase)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+    }
+    d.set_item("peak_to_peak", r.peak_to_peak.to_vec().into_pyarray(py))?;
+    Ok(d)
+}
+
 /// Raise the Python exception that the named core error variant maps to (for tests
 /// of the error mapping).
 #[pyfunction]
@@ -654,6 +988,8 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fourier_from_samples, m)?)?;
     m.add_function(wrap_pyfunction!(rolling_setup, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_cases, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_response, m)?)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     Ok(())
 }

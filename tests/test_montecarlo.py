@@ -1,0 +1,257 @@
+"""Monte-Carlo studies: validation, determinism, the fast solver against time stepping,
+failures kept per sample, kill-and-resume, the Dask backend, summaries."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import tirering as tr
+from tirering import montecarlo as mc
+
+STUDY = {
+    "speeds_kmh": [60, 150],
+    "outputs": {"harmonics": 3},
+    "unbalance": {"mass": {"dist": "rayleigh", "scale": 0.008}, "angle": "uniform_angle"},
+    "runout": [
+        {"order": 1, "amplitude": {"dist": "rayleigh", "scale": 0.1e-3}},
+        {"order": 2, "amplitude": {"dist": "uniform", "low": 0.0, "high": 0.05e-3}},
+    ],
+    "rim_runout": [{"order": 1, "amplitude": {"dist": "rayleigh", "scale": 0.05e-3}}],
+    "mounting_angle": "uniform_angle",
+    "stiffness_variation": [{"order": 1, "amplitude": {"dist": "normal", "mean": 0, "sd": 0.01}}],
+    "limits": {"fz_h1_pp": 60.0},
+}
+
+
+@pytest.fixture(scope="module")
+def study():
+    return mc.Study.from_dict(STUDY)
+
+
+@pytest.mark.parametrize(
+    ("patch", "field"),
+    [
+        ({"speeds_kmh": [60, -1]}, "speeds_kmh[1]"),
+        ({"speeds_kmh": []}, "speeds_kmh"),
+        ({"load": 0}, "load"),
+        ({"whatever": 1}, "whatever"),
+        ({"tire_scatter": {"nope": 0.05}}, "tire_scatter.nope"),
+        ({"tire_scatter": {"k_u": {"dist": "normal", "mean": 0, "sd": -1}}}, "tire_scatter.k_u.sd"),
+        (
+            {"runout": [{"order": 1, "amplitude": {"dist": "rayleigh", "scale": -1}}]},
+            "runout[0].amplitude.scale",
+        ),
+        ({"runout": [{"order": 0, "amplitude": 1e-4}]}, "runout[0].order"),
+        (
+            {"runout": [{"order": 1, "amplitude": {"dist": "weibull", "k": 2}}]},
+            "runout[0].amplitude.dist",
+        ),
+        ({"unbalance": {"mass": -0.01}}, "unbalance.mass"),
+        (
+            {"unbalance": {"mass": {"dist": "uniform", "low": 0.01, "high": 0.0}}},
+            "unbalance.mass.high",
+        ),
+        ({"limits": {"nope": 3.0}}, "limits.nope"),
+        ({"outputs": {"harmonics": 0}}, "outputs.harmonics"),
+    ],
+)
+def test_bad_study_names_the_field(patch, field):
+    with pytest.raises(tr.ParameterError) as info:
+        mc.Study.from_dict({**STUDY, **patch})
+    assert info.value.parameter == field
+
+
+def test_deterministic_across_threads_and_chunks(study):
+    a = mc.run(study, 400, seed=11, threads=1, chunk_size=400, progress=False)
+    b = mc.run(study, 400, seed=11, threads=2, chunk_size=37, progress=False)
+    pd.testing.assert_frame_equal(a, b)
+    c = mc.run(study, 400, seed=12, progress=False)
+    assert not np.allclose(a.fz_h1_pp, c.fz_h1_pp)
+    assert len(a) == 800 and a.ok.all()
+
+
+def test_sample_outputs_equal_the_fast_solver_for_its_drawn_inputs(study):
+    df = mc.run(study, 5, seed=3, progress=False)
+    row = df[(df["sample"] == 4) & (df.speed_kmh == 150.0)].iloc[0]
+    r = tr.steady_harmonics(
+        study.tire,
+        150.0,
+        n_harmonics=3,
+        unbalance=tr.Unbalance(row.unbalance_mass, row.unbalance_angle),
+        runout=tr.Runout.harmonic(row.runout_h1_amplitude, row.runout_h1_angle, 1)
+        + tr.Runout.harmonic(row.runout_h2_amplitude, row.runout_h2_angle, 2),
+        rim_runout=tr.Runout.harmonic(row.rim_runout_h1_amplitude, row.rim_runout_h1_angle, 1),
+        mounting_angle=row.mounting_angle,
+        stiffness_variation=tr.StiffnessVariation.harmonic(
+            row.stiffness_variation_h1_amplitude, row.stiffness_variation_h1_angle, 1
+        ),
+    )
+    for k in (1, 2):
+        assert row[f"fz_h{k}_pp"] == pytest.approx(r.harmonics("fz").peak_to_peak[k - 1], rel=1e-12)
+    assert row.fx_pp == pytest.approx(r.peak_to_peak("fx"), rel=1e-12)
+
+
+@pytest.mark.parametrize("speed", [20.0, 110.0, 200.0])
+def test_fast_solver_matches_time_stepping_within_two_percent(tire, speed):
+    kw = {"unbalance": tr.Unbalance(0.015, 0.8), "runout": tr.Runout.harmonic(0.2e-3, 0.0)}
+    fast = tr.steady_harmonics(tire, speed, **kw)
+    slow = tr.simulate(tire, speed, **kw)
+    for s in ("fz", "fx"):
+        a, b = fast.harmonics(s).amplitude[0], slow.harmonics(s).amplitude[0]
+        assert abs(a - b) < 0.02 * b, (s, a, b)
+        pa, pb = fast.harmonics(s).phase[0], slow.harmonics(s).phase[0]
+        assert abs((pa - pb + math.pi) % (2 * math.pi) - math.pi) < 0.02
+
+
+def test_failed_samples_are_kept_with_their_reason():
+    bad = {
+        **STUDY,
+        "stiffness_variation": [
+            {"order": 1, "amplitude": {"dist": "normal", "mean": 0, "sd": 0.8}}
+        ],
+    }
+    df = mc.run(mc.Study.from_dict(bad), 200, seed=2, progress=False)
+    failed = df[~df.ok]
+    assert 0 < len(failed) < len(df)
+    assert failed.error.str.contains("stiffness_variation").all()
+    assert failed.fz_h1_pp.isna().all() and df[df.ok].fz_h1_pp.notna().all()
+
+
+def test_summaries(study):
+    df = mc.run(study, 2000, seed=5, progress=False)
+    ex = mc.exceedance(df, {"fz_h1_pp": 60.0}).set_index("speed_kmh")
+    direct = (df[df.speed_kmh == 150.0].fz_h1_pp > 60.0).mean()
+    assert ex.loc[150.0, "probability"] == pytest.approx(direct)
+    q = mc.percentiles(df, ["fz_h1_pp"], q=(0.5, 0.9))
+    assert len(q) == 4 and (q.groupby("speed_kmh").fz_h1_pp.diff().dropna() > 0).all()
+    rank = mc.sensitivity(df, "fx_h1_pp", 150.0)
+    # at speed the tangential force is driven by the unbalance mass
+    assert rank.input[0] == "unbalance_mass"
+
+
+def test_match_mounting_and_balance():
+    t = tr.Runout.harmonic(0.1e-3, 0.7)
+    r = tr.Runout.harmonic(0.1e-3, 2.0)
+    m = mc.match_mounting(t, r)
+    assembly = t + r.__class__(*_shift(r, m))
+    assert assembly.amplitude(1) < 1e-12
+    mass, angle = mc.balance(0.015, 0.3, 0.3265, 0.2032)
+    assert mass * 0.2032 == pytest.approx(0.015 * 0.3265)
+    assert angle == pytest.approx(0.3 + math.pi)
+
+
+def _shift(r, m):
+    # series of theta -> r(theta + m): what the rim contributes at mounting angle m
+    k = np.arange(len(r.cos))
+    c, s = np.asarray(r.cos), np.asarray(r.sin)
+    return (
+        tuple(c * np.cos(k * m) + s * np.sin(k * m)),
+        tuple(s * np.cos(k * m) - c * np.sin(k * m)),
+    )
+
+
+RESUME_SCRIPT = """
+import sys, time
+from tirering import montecarlo as mc
+import tests.test_montecarlo as t
+mc.run(mc.Study.from_dict(t.STUDY), 4000, seed=9, chunk_size=250, out=sys.argv[1], progress=False)
+"""
+
+
+def test_kill_and_resume_loses_and_recomputes_nothing(tmp_path, study):
+    out = tmp_path / "res.parquet"
+    parts = tmp_path / "res.parquet.parts"
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    proc = subprocess.Popen([sys.executable, "-c", RESUME_SCRIPT, str(out)], env=env)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 3:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
+    assert 3 <= len(before) < 16, "the run must be interrupted part-way"
+    df = mc.run(study, 4000, seed=9, chunk_size=250, out=out, progress=False)
+    after = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
+    assert len(after) == 16
+    assert all(after[name] == t for name, t in before.items()), "a finished chunk was redone"
+    assert not list(parts.glob("*.tmp"))
+    reference = mc.run(study, 4000, seed=9, chunk_size=250, progress=False)
+    pd.testing.assert_frame_equal(df, reference)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(out).sort_values(["speed_kmh", "sample"], ignore_index=True), reference
+    )
+    with pytest.raises(tr.ParameterError):
+        mc.run(study, 4000, seed=10, chunk_size=250, out=out, progress=False)
+
+
+def test_dask_backend_gives_identical_results(study):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            a = mc.run(
+                study, 600, seed=4, chunk_size=150, backend="dask", client=client, progress=False
+            )
+    b = mc.run(study, 600, seed=4, chunk_size=600, progress=False)
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_tire_scatter_samples_match_their_own_tire(study):
+    scattered = mc.Study.from_dict(
+        {
+            **STUDY,
+            "speeds_kmh": [120],
+            "tire_scatter": {
+                "k_u": {"dist": "normal", "mean": 0, "sd": 0.05},
+                "k_tread_n": {"dist": "uniform", "low": -0.1, "high": 0.1},
+            },
+        }
+    )
+    a = mc.run(scattered, 4, seed=8, threads=1, progress=False)
+    b = mc.run(scattered, 4, seed=8, threads=2, chunk_size=3, progress=False)
+    pd.testing.assert_frame_equal(a, b)
+    # the non-uniformity draws do not depend on the scatter (drawn last)
+    plain = mc.run(mc.Study.from_dict({**STUDY, "speeds_kmh": [120]}), 4, seed=8, progress=False)
+    np.testing.assert_array_equal(a.unbalance_mass, plain.unbalance_mass)
+    row = a.iloc[2]
+    tire = study.tire.replace(
+        k_u=study.tire.k_u * (1 + row.tire_k_u),
+        k_tread_n=study.tire.k_tread_n * (1 + row.tire_k_tread_n),
+    )
+    r = tr.steady_harmonics(
+        tire,
+        120.0,
+        n_harmonics=3,
+        unbalance=tr.Unbalance(row.unbalance_mass, row.unbalance_angle),
+        runout=tr.Runout.harmonic(row.runout_h1_amplitude, row.runout_h1_angle, 1)
+        + tr.Runout.harmonic(row.runout_h2_amplitude, row.runout_h2_angle, 2),
+        rim_runout=tr.Runout.harmonic(row.rim_runout_h1_amplitude, row.rim_runout_h1_angle, 1),
+        mounting_angle=row.mounting_angle,
+        stiffness_variation=tr.StiffnessVariation.harmonic(
+            row.stiffness_variation_h1_amplitude, row.stiffness_variation_h1_angle, 1
+        ),
+    )
+    assert row.fz_h1_pp == pytest.approx(r.harmonics("fz").peak_to_peak[0], rel=1e-12)
+    with pytest.raises(tr.ParameterError) as info:
+        mc.Study.from_dict({**STUDY, "tire_scatter": {"nonsense": 0.1}})
+    assert info.value.parameter == "tire_scatter.nonsense"
+
+
+def test_cli_montecarlo(tmp_path):
+    from tirering.cli import main
+
+    out = tmp_path / "r.parquet"
+    assert (
+        main(["montecarlo", "examples/study.toml", "--out", str(out), "--n", "300", "--quiet"]) == 0
+    )
+    df = pd.read_parquet(out)
+    assert len(df) == 900 and df.ok.all()
+    assert (tmp_path / "r_exceedance.png").stat().st_size > 0
