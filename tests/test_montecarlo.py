@@ -255,3 +255,14 @@ def test_cli_montecarlo(tmp_path):
     df = pd.read_parquet(out)
     assert len(df) == 900 and df.ok.all()
     assert (tmp_path / "r_exceedance.png").stat().st_size > 0
+
+
+def test_time_stepping_is_selectable_and_agrees_on_a_population():
+    small = mc.Study.from_dict({**STUDY, "speeds_kmh": [100], "stiffness_variation": []})
+    fast = mc.run(small, 3, seed=21, progress=False)
+    slow = mc.run(small, 3, seed=21, method="time", progress=False)
+    np.testing.assert_array_equal(fast.unbalance_mass, slow.unbalance_mass)
+    for s in ("fz_h1_pp", "fx_h1_pp"):
+        np.testing.assert_allclose(fast[s], slow[s], rtol=0.02)
+    with pytest.raises(tr.ParameterError):
+        mc.run(small, 3, method="implicit", progress=False)

@@ -108,6 +108,7 @@ def montecarlo_batch(
     *,
     threads: int | None = None,
     n_harmonics: int = 10,
+    method: str = "linear",
     window: float = 0.4,
     node_spacing: float = 0.002,
     n_max: int = 100,

@@ -293,7 +293,12 @@ class Study:
 
 
 def evaluate_chunk(
-    study: Study, seed: int, start: int, stop: int, threads: int | None = None
+    study: Study,
+    seed: int,
+    start: int,
+    stop: int,
+    threads: int | None = None,
+    method: str = "linear",
 ) -> pd.DataFrame:
     """Samples ``start..stop`` as a DataFrame, one row per sample and speed: ``sample``,
     ``speed_kmh``, the drawn inputs, the outputs, ``ok`` and ``error`` (the reason a
@@ -309,6 +314,7 @@ def evaluate_chunk(
         int(stop),
         threads=threads,
         n_harmonics=study.n_harmonics,
+        method=method,
     )
     names = d["input_names"]
     inputs = pd.DataFrame(d["inputs"], columns=names)
@@ -342,6 +348,7 @@ def run(
     chunk_size: int = 10_000,
     out: str | Path | None = None,
     threads: int | None = None,
+    method: str = "linear",
     progress: bool = True,
 ) -> pd.DataFrame:
     """Run ``n`` samples of a study (a :class:`Study`, a dict, or a TOML path).
@@ -351,7 +358,9 @@ def run(
     (``client``: a Client or a scheduler address). With ``out`` (a ``.parquet`` path)
     each chunk is written to ``<out>.parts/`` as it completes; a run started again with
     the same study, seed, n and chunk size skips the chunks on disk (none is recomputed
-    or lost), and the parts are finally combined into ``out``."""
+    or lost), and the parts are finally combined into ``out``. ``method="time"``
+    evaluates every sample by time stepping instead of the linearised solver (about a
+    second per sample and speed; for checking the fast solver on a population)."""
     if not isinstance(study, Study):
         study = Study.from_toml(study) if isinstance(study, str | Path) else Study.from_dict(study)
     for name, v, lo in (("n", n, 1), ("chunk_size", chunk_size, 1), ("seed", seed, 0)):
@@ -359,6 +368,8 @@ def run(
             raise parameter_error(name, v, f"an integer >= {lo}")
     if seed >= 2**64:
         raise parameter_error("seed", seed, "< 2**64")
+    if method not in ("linear", "time"):
+        raise parameter_error("method", method, "'linear' or 'time'")
     if backend not in ("local", "dask"):
         raise parameter_error("backend", backend, "'local' or 'dask'")
     chunks = _chunks(int(n), int(chunk_size))
@@ -367,7 +378,7 @@ def run(
     if out is not None:
         parts = Path(str(out) + ".parts")
         parts.mkdir(parents=True, exist_ok=True)
-        fp = study.fingerprint(int(seed), int(n), int(chunk_size))
+        fp = study.fingerprint(int(seed), int(n), int(chunk_size)) + method
         marker = parts / "study.sha256"
         if marker.exists() and marker.read_text().strip() != fp:
             raise parameter_error(
@@ -393,7 +404,7 @@ def run(
     )
     if backend == "local":
         for i, a, b in todo:
-            keep(i, evaluate_chunk(study, seed, a, b, threads))
+            keep(i, evaluate_chunk(study, seed, a, b, threads, method))
             bar.update()
     else:
         from dask.distributed import Client, as_completed
@@ -402,7 +413,7 @@ def run(
         if client is None or isinstance(client, str):
             own = client = Client(client) if isinstance(client, str) else Client()
         futures = {
-            client.submit(evaluate_chunk, study, seed, a, b, threads, pure=False): i
+            client.submit(evaluate_chunk, study, seed, a, b, threads, method, pure=False): i
             for i, a, b in todo
         }
         for fut in as_completed(futures):

@@ -330,6 +330,42 @@ pub fn run_batch(
         .collect()
 }
 
+/// Evaluate samples `start..stop` by time stepping (one coupled setup per speed, tire
+/// fixed): slow, for checks of the fast solver on a study's own population.
+pub fn run_batch_time(
+    study: &Study,
+    setups: &[crate::rolling::Setup],
+    opts: &crate::rolling::RollingOptions,
+    seed: u64,
+    start: u64,
+    stop: u64,
+) -> Vec<SampleResult> {
+    (start..stop)
+        .into_par_iter()
+        .map(|index| {
+            let (nu, inputs) = study.draw(seed, index);
+            let outputs = setups
+                .iter()
+                .map(|s| {
+                    crate::rolling::simulate(s, &nu, opts)
+                        .map_err(|e| e.to_string())
+                        .map(|r| SampleOutput {
+                            fz_pp: r.fz_harmonics.1.iter().map(|h| h.peak_to_peak()).collect(),
+                            fx_pp: r.fx_harmonics.1.iter().map(|h| h.peak_to_peak()).collect(),
+                            fz_total_pp: r.peak_to_peak[1],
+                            fx_total_pp: r.peak_to_peak[0],
+                        })
+                })
+                .collect();
+            SampleResult {
+                index,
+                inputs,
+                outputs,
+            }
+        })
+        .collect()
+}
+
 /// Evaluate samples with tire-parameter scatter: each sample's tire gets its own
 /// coupled setup and linear model at every speed (m/s); a tire that cannot be set up
 /// fails that sample only.

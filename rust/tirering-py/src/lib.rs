@@ -744,8 +744,8 @@ fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
 /// (n) and error[s] (list of str or None).
 #[pyfunction]
 #[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
-    n_harmonics=10, window=0.4, node_spacing=0.002, n_max=100, tread_moment=true,
-    tol=1e-10, max_iterations=50))]
+    n_harmonics=10, method="linear", window=0.4, node_spacing=0.002, n_max=100,
+    tread_moment=true, tol=1e-10, max_iterations=50))]
 #[allow(clippy::too_many_arguments)]
 fn montecarlo_batch<'py>(
     py: Python<'py>,
@@ -758,6 +758,7 @@ fn montecarlo_batch<'py>(
     stop: u64,
     threads: Option<usize>,
     n_harmonics: usize,
+    method: &str,
     window: f64,
     node_spacing: f64,
     n_max: usize,
@@ -767,6 +768,15 @@ fn montecarlo_batch<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let st = study_from(study)?;
+    let time_stepping = match method {
+        "linear" => false,
+        "time" => true,
+        other => {
+            return Err(ParameterError::new_err(format!(
+                "parameter `method` = {other:?} is invalid: allowed 'linear' or 'time'"
+            )));
+        }
+    };
     if stop < start {
         return Err(ParameterError::new_err(format!(
             "stop = {stop} must be >= start = {start}"
@@ -792,6 +802,28 @@ fn montecarlo_batch<'py>(
             if !(v.is_finite() && v > 0.0) {
                 return Err(tirering_core::Error::invalid("speeds", v, "finite and > 0"));
             }
+        }
+        if time_stepping {
+            if !st.tire_scatter.is_empty() {
+                return Err(tirering_core::Error::invalid(
+                    "method",
+                    0.0,
+                    "'linear' when tire parameters scatter",
+                ));
+            }
+            let setups = speeds
+                .iter()
+                .map(|&v| Setup::new(&t, load, v, &opts))
+                .collect::<tirering_core::Result<Vec<_>>>()?;
+            let ro = RollingOptions {
+                contact: opts,
+                n_harmonics,
+                ..RollingOptions::default()
+            };
+            return Ok((
+                st.input_names(),
+                montecarlo::run_batch_time(&st, &setups, &ro, seed, start, stop),
+            ));
         }
         if !st.tire_scatter.is_empty() {
             let r = montecarlo::run_batch_scatter(
