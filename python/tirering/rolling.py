@@ -174,9 +174,15 @@ def _speed(speed_kmh: Any) -> float:
     return float(speed_kmh)
 
 
-def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) -> SimulationResult:
+def _harmonics_of(d: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
+    """Harmonics (mean, amplitudes, phases) and overall peak-to-peak from a core dict."""
     harm = {s: (d[f"{s}_mean"], d[f"{s}_amplitude"], d[f"{s}_phase"]) for s in SIGNALS}
     pp = dict(zip(("fx", "fz", "my"), (float(x) for x in d["peak_to_peak"]), strict=True))
+    return harm, pp
+
+
+def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) -> SimulationResult:
+    harm, pp = _harmonics_of(d)
     return SimulationResult(
         speed_kmh=speed_kmh,
         omega=d["omega"],
@@ -387,6 +393,5 @@ def steady_harmonics(
     d = _tirering.linear_response(
         tire, float(load), _speed(speed_kmh) * KMH, case.to_core(), n_harmonics=n_harmonics
     )
-    harm = {s: (d[f"{s}_mean"], d[f"{s}_amplitude"], d[f"{s}_phase"]) for s in SIGNALS}
-    pp = dict(zip(("fx", "fz", "my"), (float(x) for x in d["peak_to_peak"]), strict=True))
+    harm, pp = _harmonics_of(d)
     return SteadyHarmonics(float(speed_kmh), harm, pp)

@@ -296,15 +296,26 @@ pub struct SampleResult {
     pub outputs: Vec<std::result::Result<SampleOutput, String>>,
 }
 
+impl SampleOutput {
+    /// From the harmonics of Fz and Fx and the overall peak-to-peak `[fx, fz, my]`.
+    fn new(
+        fz: &[crate::uniformity::Harmonic],
+        fx: &[crate::uniformity::Harmonic],
+        pp: [f64; 3],
+    ) -> Self {
+        SampleOutput {
+            fz_pp: fz.iter().map(|h| h.peak_to_peak()).collect(),
+            fx_pp: fx.iter().map(|h| h.peak_to_peak()).collect(),
+            fz_total_pp: pp[1],
+            fx_total_pp: pp[0],
+        }
+    }
+}
+
 fn output(m: &LinearModel, nu: &NonUniformity) -> std::result::Result<SampleOutput, String> {
     m.response(nu)
         .map_err(|e| e.to_string())
-        .map(|r| SampleOutput {
-            fz_pp: r.fz.1.iter().map(|h| h.peak_to_peak()).collect(),
-            fx_pp: r.fx.1.iter().map(|h| h.peak_to_peak()).collect(),
-            fz_total_pp: r.peak_to_peak[1],
-            fx_total_pp: r.peak_to_peak[0],
-        })
+        .map(|r| SampleOutput::new(&r.fz.1, &r.fx.1, r.peak_to_peak))
 }
 
 /// Evaluate samples `start..stop` on the linear models (one per speed, tire fixed), in
@@ -349,11 +360,8 @@ pub fn run_batch_time(
                 .map(|s| {
                     crate::rolling::simulate(s, &nu, opts)
                         .map_err(|e| e.to_string())
-                        .map(|r| SampleOutput {
-                            fz_pp: r.fz_harmonics.1.iter().map(|h| h.peak_to_peak()).collect(),
-                            fx_pp: r.fx_harmonics.1.iter().map(|h| h.peak_to_peak()).collect(),
-                            fz_total_pp: r.peak_to_peak[1],
-                            fx_total_pp: r.peak_to_peak[0],
+                        .map(|r| {
+                            SampleOutput::new(&r.fz_harmonics.1, &r.fx_harmonics.1, r.peak_to_peak)
                         })
                 })
                 .collect();

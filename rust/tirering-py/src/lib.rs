@@ -446,6 +446,22 @@ fn setup_dict<'py>(py: Python<'py>, s: &Setup) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// `{name}_mean`, `{name}_amplitude`, `{name}_phase` of one signal's harmonics.
+fn set_harmonics<'py>(
+    py: Python<'py>,
+    d: &Bound<'py, PyDict>,
+    name: &str,
+    mean: f64,
+    h: &[tirering_core::uniformity::Harmonic],
+) -> PyResult<()> {
+    d.set_item(format!("{name}_mean"), mean)?;
+    let amp: Vec<f64> = h.iter().map(|x| x.amplitude).collect();
+    let phase: Vec<f64> = h.iter().map(|x| x.phase).collect();
+    d.set_item(format!("{name}_amplitude"), amp.into_pyarray(py))?;
+    d.set_item(format!("{name}_phase"), phase.into_pyarray(py))?;
+    Ok(())
+}
+
 fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("ok", true)?;
@@ -469,21 +485,7 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
         ("fx", &r.fx_harmonics),
         ("my", &r.my_harmonics),
     ] {
-        d.set_item(format!("{name}_mean"), *mean)?;
-        d.set_item(
-            format!("{name}_amplitude"),
-            h.iter()
-                .map(|x| x.amplitude)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            format!("{name}_phase"),
-            h.iter()
-                .map(|x| x.phase)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
+        set_harmonics(py, &d, name, *mean, h)?;
     }
     d.set_item("time", r.time.into_pyarray(py))?;
     d.set_item("fx", r.fx.into_pyarray(py))?;
@@ -962,21 +964,7 @@ fn linear_response<'py>(
         .py()?;
     let d = PyDict::new(py);
     for (name, (mean, h)) in [("fz", &r.fz), ("fx", &r.fx), ("my", &r.my)] {
-        d.set_item(format!("{name}_mean"), *mean)?;
-        d.set_item(
-            format!("{name}_amplitude"),
-            h.iter()
-                .map(|x| x.amplitude)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            format!("{name}_phase"),
-            h.iter()
-                .map(|x| x.phase)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
+        set_harmonics(py, &d, name, *mean, h)?;
     }
     d.set_item("peak_to_peak", r.peak_to_peak.to_vec().into_pyarray(py))?;
     Ok(d)
