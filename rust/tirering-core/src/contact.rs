@@ -143,6 +143,8 @@ pub struct NodeForces {
     pub q: Vector3<f64>,
     /// Its Jacobian dQ/dU.
     pub jac: Matrix3<f64>,
+    /// sin and cos of eta = phi + beta.
+    pub sin_cos_eta: (f64, f64),
 }
 
 /// Tread height and shear of a tip stuck at `x_tip` on the road at `distance`.
@@ -154,12 +156,26 @@ pub fn tread_kinematics(
     radius: f64,
     u: &Vector3<f64>,
 ) -> (f64, f64) {
+    let k = kinematics_full(phi, x_tip, distance, radius, u);
+    (k.0, k.1)
+}
+
+/// `(u_s, v_s, (sin eta, cos eta), (sin beta, cos beta))`.
+#[inline]
+#[allow(clippy::type_complexity)]
+fn kinematics_full(
+    phi: f64,
+    x_tip: f64,
+    distance: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+) -> (f64, f64, (f64, f64), (f64, f64)) {
     let (ub, vb, beta) = (u[0], u[1], u[2]);
     let (se, ce) = (phi + beta).sin_cos();
     let (sb, cb) = beta.sin_cos();
     let us = distance * ce + x_tip * se - (radius + ub) * cb - vb * sb;
     let vs = -distance * se + x_tip * ce + (radius + ub) * sb - vb * cb;
-    (us, vs)
+    (us, vs, (se, ce), (sb, cb))
 }
 
 /// The tread spring of one node.
@@ -185,14 +201,13 @@ pub fn node_forces(
     u: &Vector3<f64>,
     spring: &TreadSpring,
 ) -> NodeForces {
-    let (us, vs) = tread_kinematics(phi, x_tip, distance, radius, u);
+    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_full(phi, x_tip, distance, radius, u);
     let TreadSpring {
         k_n,
         k_t,
         h_local,
         moment,
     } = *spring;
-    let (sb, cb) = u[2].sin_cos();
     let f_n = k_n * (us - h_local);
     let f_t = k_t * vs;
     let f_u = f_n * cb - f_t * sb;
@@ -227,6 +242,7 @@ pub fn node_forces(
         f_t,
         q: Vector3::new(f_u / radius, f_v / radius, m / (radius * radius)),
         jac,
+        sin_cos_eta,
     }
 }
 
@@ -236,11 +252,21 @@ pub fn node_forces(
 /// at the belt point plus the tread moment (`tau = p_x F_z - p_z F_x + M`).
 #[inline]
 pub fn node_resultant(phi: f64, radius: f64, u: &Vector3<f64>, f: &NodeForces) -> Vector3<f64> {
-    let eta = phi + u[2];
-    let (se, ce) = eta.sin_cos();
+    node_resultant_at(phi.sin_cos(), radius, u, f)
+}
+
+/// [`node_resultant`] with `(sin phi, cos phi)` given (precomputed per node).
+#[inline]
+pub fn node_resultant_at(
+    sin_cos_phi: (f64, f64),
+    radius: f64,
+    u: &Vector3<f64>,
+    f: &NodeForces,
+) -> Vector3<f64> {
+    let (se, ce) = f.sin_cos_eta;
     let fz = -f.f_n * ce + f.f_t * se;
     let fx = f.f_n * se + f.f_t * ce;
-    let (sp, cp) = phi.sin_cos();
+    let (sp, cp) = sin_cos_phi;
     let px = (radius + u[0]) * sp + u[1] * cp;
     let pz = -(radius + u[0]) * cp + u[1] * sp;
     Vector3::new(fx, fz, px * fz - pz * fx + f.q[2] * radius * radius)

@@ -16,10 +16,10 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::contact::{
     ContactOptions, ContactProblem, ContactSolution, ContactState, Control, Prepared, Road,
-    RollingRadius, Tread, node_resultant, solve_prepared,
+    RollingRadius, Tread, node_resultant_at, solve_prepared,
 };
 use crate::error::{Error, Result, non_negative, positive};
-use crate::linalg::{MatF32, MatF64};
+use crate::linalg::MatF32;
 use crate::nonuniformity::{Fourier, NonUniformity};
 use crate::params::Tire;
 use crate::rigid_ring::{Newmark, RigidRing, RingState};
@@ -312,7 +312,11 @@ pub struct BandSolver {
     lo: usize,
     hi: usize,
     t_bb: DMatrix<f64>,
-    t_fast: MatF64,
+    /// T of the band in f32 for `du = T dq` in the time loop: the error this leaves
+    /// in `u = T q` is linear in the drift of q since the last rebuild (< 1e-11 m
+    /// here), not cumulative, and far below the 1e-10 m tolerance.
+    t_fast: MatF32,
+    sin_cos_phi: Vec<(f64, f64)>,
     j_inv: Option<DMatrix<f64>>,
     /// `J^-1` in f32: the chord iteration only needs an approximate inverse (the
     /// residual and `du = T dq` stay in f64, so `u = T q` holds to roundoff).
@@ -355,7 +359,8 @@ impl BandSolver {
             lo: 0,
             hi: 0,
             t_bb: DMatrix::zeros(0, 0),
-            t_fast: MatF64::default(),
+            t_fast: MatF32::default(),
+            sin_cos_phi: Vec::new(),
             j_inv: None,
             pj: MatF32::default(),
             j_active: Vec::new(),
@@ -408,7 +413,8 @@ impl BandSolver {
             }
         });
         self.u = &self.t_bb * &self.q;
-        self.t_fast = MatF64::from_dmatrix(&self.t_bb);
+        self.t_fast = MatF32::from_dmatrix(&self.t_bb);
+        self.sin_cos_phi = (lo..=hi).map(|j| problem.grid.phi(j).sin_cos()).collect();
         self.j_inv = None;
         self.history.clear();
         self.r = DVector::zeros(3 * nb);
@@ -474,7 +480,7 @@ impl BandSolver {
             if self.active[i] {
                 self.r.fixed_rows_mut::<3>(3 * i).copy_from(&(qi - f.q));
                 self.jacs[i] = f.jac;
-                self.force += node_resultant(problem.grid.phi(j), problem.radius, &u, &f);
+                self.force += node_resultant_at(self.sin_cos_phi[i], problem.radius, &u, &f);
             } else {
                 self.r.fixed_rows_mut::<3>(3 * i).copy_from(&qi);
             }
