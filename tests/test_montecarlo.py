@@ -3,6 +3,7 @@ failures kept per sample, kill-and-resume, the Dask backend, summaries."""
 
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ import pytest
 import tirering as tr
 from tirering import montecarlo as mc
 
+ROOT = Path(__file__).resolve().parents[1]
 STUDY = {
     "speeds_kmh": [60, 150],
     "outputs": {"harmonics": 3},
@@ -168,7 +170,7 @@ mc.run(mc.Study.from_dict(t.STUDY), 4000, seed=9, chunk_size=250, out=sys.argv[1
 def test_kill_and_resume_loses_and_recomputes_nothing(tmp_path, study):
     out = tmp_path / "res.parquet"
     parts = tmp_path / "res.parquet.parts"
-    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-c", RESUME_SCRIPT, str(out)], env=env)
     deadline = time.time() + 120
     while time.time() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 3:
