@@ -3,11 +3,11 @@ failures kept per sample, kill-and-resume, the Dask backend, summaries."""
 
 import math
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -251,9 +251,8 @@ def test_cli_montecarlo(tmp_path):
     from tirering.cli import main
 
     out = tmp_path / "r.parquet"
-    assert (
-        main(["montecarlo", "examples/study.toml", "--out", str(out), "--n", "300", "--quiet"]) == 0
-    )
+    study = str(ROOT / "examples" / "study.toml")
+    assert main(["montecarlo", study, "--out", str(out), "--n", "300", "--quiet"]) == 0
     df = pd.read_parquet(out)
     assert len(df) == 900 and df.ok.all()
     assert (tmp_path / "r_exceedance.png").stat().st_size > 0
