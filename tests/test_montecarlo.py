@@ -163,7 +163,7 @@ RESUME_SCRIPT = """
 import sys, time
 from tirering import montecarlo as mc
 import tests.test_montecarlo as t
-mc.run(mc.Study.from_dict(t.STUDY), 4000, seed=9, chunk_size=250, out=sys.argv[1], progress=False)
+mc.run(mc.Study.from_dict(t.STUDY), 20000, seed=9, chunk_size=250, out=sys.argv[1], progress=False)
 """
 
 
@@ -178,19 +178,19 @@ def test_kill_and_resume_loses_and_recomputes_nothing(tmp_path, study):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
-    assert 3 <= len(before) < 16, "the run must be interrupted part-way"
-    df = mc.run(study, 4000, seed=9, chunk_size=250, out=out, progress=False)
+    assert 3 <= len(before) < 80, "the run must be interrupted part-way"
+    df = mc.run(study, 20000, seed=9, chunk_size=250, out=out, progress=False)
     after = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
-    assert len(after) == 16
+    assert len(after) == 80
     assert all(after[name] == t for name, t in before.items()), "a finished chunk was redone"
     assert not list(parts.glob("*.tmp"))
-    reference = mc.run(study, 4000, seed=9, chunk_size=250, progress=False)
+    reference = mc.run(study, 20000, seed=9, chunk_size=5000, progress=False)
     pd.testing.assert_frame_equal(df, reference)
     pd.testing.assert_frame_equal(
         pd.read_parquet(out).sort_values(["speed_kmh", "sample"], ignore_index=True), reference
     )
     with pytest.raises(tr.ParameterError):
-        mc.run(study, 4000, seed=10, chunk_size=250, out=out, progress=False)
+        mc.run(study, 20000, seed=10, chunk_size=250, out=out, progress=False)
 
 
 def test_dask_backend_gives_identical_results(study):
