@@ -596,10 +596,18 @@ impl BandSolver {
             }
             self.q -= &self.dq;
             self.u -= &self.du;
-            last_du = m;
-            prev_set = Some(self.active.clone());
             it += 1;
             self.iterations += 1;
+            if m < tol && same_set {
+                // This correction is below tolerance and the active set held over two
+                // evaluations: the forces evaluated just before it are converged to
+                // within one sub-tolerance correction (~K * 1e-10 m); accept them
+                // rather than paying for another evaluation.
+                self.remember();
+                return Ok(self.force);
+            }
+            last_du = m;
+            prev_set = Some(self.active.clone());
         }
     }
 }
