@@ -267,3 +267,17 @@ def test_time_stepping_is_selectable_and_agrees_on_a_population():
         np.testing.assert_allclose(fast[s], slow[s], rtol=0.02)
     with pytest.raises(tr.ParameterError):
         mc.run(small, 3, method="implicit", progress=False)
+
+
+def test_match_mounting_on_predicted_rfv(tire):
+    t = tr.Runout.harmonic(0.12e-3, 0.7)
+    r = tr.Runout.harmonic(0.08e-3, 2.0)
+    analytic = mc.match_mounting(t, r)
+    angle, h1 = mc.match_mounting_rfv(tire, 10.0, t, r, steps=72)
+    assert abs((angle - analytic + math.pi) % (2 * math.pi) - math.pi) < 0.02
+    # opposite high points leave the difference of the amplitudes: k_t (0.12 - 0.08) mm
+    k_t = tr.static_state(tire, 4000.0, 10.0)["tangent_vertical_stiffness"]
+    assert h1 == pytest.approx(2 * k_t * 0.04e-3, rel=0.03)
+    # with an unbalance at speed the optimum moves away from the run-out answer
+    a2, _ = mc.match_mounting_rfv(tire, 150.0, t, r, unbalance=tr.Unbalance(0.02, 0.0), steps=72)
+    assert abs((a2 - analytic + math.pi) % (2 * math.pi) - math.pi) > 0.05

@@ -532,3 +532,48 @@ def balance(mass: float, angle: float, radius: float, rim_radius: float) -> tupl
     """Counterweight (kg, rim angle rad) that cancels a tread unbalance ``mass`` at
     ``angle`` and ``radius``: m_c R_c = m_a R_ua, opposite."""
     return mass * radius / rim_radius, (angle + math.pi) % (2 * math.pi)
+
+
+def match_mounting_rfv(
+    tire: Tire,
+    speed_kmh: float,
+    tire_runout: Any,
+    rim_runout: Any,
+    *,
+    load: float = 4000.0,
+    unbalance: Any = None,
+    counterbalance: bool = False,
+    signal: str = "fz",
+    steps: int = 360,
+) -> tuple[float, float]:
+    """Mounting angle (rad) that minimises the predicted H1 peak-to-peak of ``signal``
+    (default the RFV) at ``speed_kmh`` for the given tire and rim run-out and optional
+    unbalance, by a scan of ``steps`` angles with the fast solver refined by a parabola
+    through the best three. Returns (angle, H1 peak-to-peak at it)."""
+    from .rolling import steady_harmonics
+
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 8:
+        raise parameter_error("steps", steps, "an integer >= 8")
+
+    def h1(m: float) -> float:
+        r = steady_harmonics(
+            tire,
+            speed_kmh,
+            load,
+            runout=tire_runout,
+            rim_runout=rim_runout,
+            mounting_angle=m,
+            unbalance=unbalance,
+            counterbalance=counterbalance,
+            n_harmonics=1,
+        )
+        return float(r.harmonics(signal).peak_to_peak[0])
+
+    grid = 2 * np.pi * np.arange(steps) / steps
+    vals = np.array([h1(m) for m in grid])
+    i = int(np.argmin(vals))
+    y0, y1, y2 = vals[i - 1], vals[i], vals[(i + 1) % steps]
+    denom = y0 - 2 * y1 + y2
+    shift = 0.5 * (y0 - y2) / denom if denom > 0 else 0.0
+    best = float((grid[i] + shift * 2 * np.pi / steps) % (2 * np.pi))
+    return best, min(h1(best), float(y1))

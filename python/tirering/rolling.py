@@ -54,8 +54,39 @@ class Case:
         return d
 
 
+class _Harmonics:
+    """Harmonic tables of spindle forces; needs ``_harm`` and ``_pp``."""
+
+    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
+    _pp: Mapping[str, float]
+
+    def harmonics(self, name: str = "fz") -> pd.DataFrame:
+        """Harmonics of ``fz``, ``fx`` or ``my``: columns order, amplitude (A_k >= 0),
+        phase (p_k in [0, 2 pi), F = mean + sum A_k cos(k psi - p_k)) and
+        peak_to_peak (= 2 A_k, the uniformity convention)."""
+        if name not in SIGNALS:
+            raise parameter_error("name", name, f"one of {SIGNALS}")
+        _, amp, phase = self._harm[name]
+        return pd.DataFrame(
+            {
+                "order": np.arange(1, len(amp) + 1),
+                "amplitude": amp,
+                "phase": phase,
+                "peak_to_peak": 2.0 * amp,
+            }
+        )
+
+    def mean(self, name: str = "fz") -> float:
+        """Mean of a signal over the analysed revolutions."""
+        return float(self._harm[name][0])
+
+    def peak_to_peak(self, name: str = "fz") -> float:
+        """Overall peak-to-peak (max - min) of a signal over the analysed revolutions."""
+        return float(self._pp[name])
+
+
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(_Harmonics):
     """Spindle forces of a steady rolling run, ISO 8855 axes: ``fz`` up (radial force),
     ``fx`` forward (tangential force), ``my`` about +Y (N m), over the analysed whole
     revolutions; ``psi`` is the wheel angle omega t (0 when theta = 0 is at the
@@ -91,30 +122,6 @@ class SimulationResult:
     def psi(self) -> np.ndarray:
         """Wheel angle omega t (rad) of each sample."""
         return self.omega * self.time
-
-    def harmonics(self, name: str = "fz") -> pd.DataFrame:
-        """Harmonics of ``fz``, ``fx`` or ``my``: columns order, amplitude (A_k >= 0),
-        phase (p_k in [0, 2 pi), F = mean + sum A_k cos(k psi - p_k)) and
-        peak_to_peak (= 2 A_k, the uniformity convention)."""
-        if name not in SIGNALS:
-            raise parameter_error("name", name, f"one of {SIGNALS}")
-        _, amp, phase = self._harm[name]
-        return pd.DataFrame(
-            {
-                "order": np.arange(1, len(amp) + 1),
-                "amplitude": amp,
-                "phase": phase,
-                "peak_to_peak": 2.0 * amp,
-            }
-        )
-
-    def mean(self, name: str = "fz") -> float:
-        """Mean of a signal over the analysed revolutions."""
-        return float(self._harm[name][0])
-
-    def peak_to_peak(self, name: str = "fz") -> float:
-        """Overall peak-to-peak (max - min) of a signal over the analysed revolutions."""
-        return float(self._pp[name])
 
     def summary(self, n: int = 10) -> dict[str, float]:
         """Flat row: for each signal s, ``s_mean``, ``s_pp`` (overall peak-to-peak),
@@ -360,17 +367,13 @@ def static_state(tire: Tire, load: float = 4000.0, speed_kmh: float = 0.0, **opt
 
 
 @dataclass(frozen=True)
-class SteadyHarmonics:
+class SteadyHarmonics(_Harmonics):
     """Spindle-force harmonics from the linearised frequency-domain model (the fast
     solver of Monte-Carlo studies); same conventions as :class:`SimulationResult`."""
 
     speed_kmh: float
     _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
     _pp: Mapping[str, float]
-
-    harmonics = SimulationResult.harmonics
-    mean = SimulationResult.mean
-    peak_to_peak = SimulationResult.peak_to_peak
 
 
 def steady_harmonics(
