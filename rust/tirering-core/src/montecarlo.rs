@@ -318,20 +318,17 @@ fn output(m: &LinearModel, nu: &NonUniformity) -> std::result::Result<SampleOutp
         .map(|r| SampleOutput::new(&r.fz.1, &r.fx.1, r.peak_to_peak))
 }
 
-/// Evaluate samples `start..stop` on the linear models (one per speed, tire fixed), in
-/// parallel over samples on the current rayon pool.
-pub fn run_batch(
-    study: &Study,
-    models: &[LinearModel],
-    seed: u64,
-    start: u64,
-    stop: u64,
-) -> Vec<SampleResult> {
+/// The one sample loop of every runner: draw sample i of `start..stop` from its own
+/// stream and evaluate it at every speed with `eval`, in parallel (rayon).
+fn map_samples<F>(study: &Study, seed: u64, start: u64, stop: u64, eval: F) -> Vec<SampleResult>
+where
+    F: Fn(&NonUniformity, &[f64]) -> Vec<std::result::Result<SampleOutput, String>> + Sync,
+{
     (start..stop)
         .into_par_iter()
         .map(|index| {
             let (nu, inputs) = study.draw(seed, index);
-            let outputs = models.iter().map(|m| output(m, &nu)).collect();
+            let outputs = eval(&nu, &inputs);
             SampleResult {
                 index,
                 inputs,
@@ -339,6 +336,23 @@ pub fn run_batch(
             }
         })
         .collect()
+}
+
+/// Evaluate samples `start..stop` on the linear models (one per speed, tire fixed), in
+/// parallel over samples on the current rayon pool.
+pub fn run_batch<M>(
+    study: &Study,
+    models: &[M],
+    seed: u64,
+    start: u64,
+    stop: u64,
+) -> Vec<SampleResult>
+where
+    M: std::ops::Deref<Target = LinearModel> + Sync,
+{
+    map_samples(study, seed, start, stop, |nu, _| {
+        models.iter().map(|m| output(m, nu)).collect()
+    })
 }
 
 /// Evaluate samples `start..stop` by time stepping (one coupled setup per speed, tire
@@ -351,27 +365,18 @@ pub fn run_batch_time(
     start: u64,
     stop: u64,
 ) -> Vec<SampleResult> {
-    (start..stop)
-        .into_par_iter()
-        .map(|index| {
-            let (nu, inputs) = study.draw(seed, index);
-            let outputs = setups
-                .iter()
-                .map(|s| {
-                    crate::rolling::simulate(s, &nu, opts)
-                        .map_err(|e| e.to_string())
-                        .map(|r| {
-                            SampleOutput::new(&r.fz_harmonics.1, &r.fx_harmonics.1, r.peak_to_peak)
-                        })
-                })
-                .collect();
-            SampleResult {
-                index,
-                inputs,
-                outputs,
-            }
-        })
-        .collect()
+    map_samples(study, seed, start, stop, |nu, _| {
+        setups
+            .iter()
+            .map(|s| {
+                crate::rolling::simulate(s, nu, opts)
+                    .map_err(|e| e.to_string())
+                    .map(|r| {
+                        SampleOutput::new(&r.fz_harmonics.1, &r.fx_harmonics.1, r.peak_to_peak)
+                    })
+            })
+            .collect()
+    })
 }
 
 /// Evaluate samples with tire-parameter scatter: each sample's tire gets its own
@@ -389,38 +394,29 @@ pub fn run_batch_scatter(
     start: u64,
     stop: u64,
 ) -> Vec<SampleResult> {
-    (start..stop)
-        .into_par_iter()
-        .map(|index| {
-            let (nu, inputs) = study.draw(seed, index);
-            let k = inputs.len() - study.tire_scatter.len();
-            let mut tire = *base;
-            let mut bad = None;
-            for ((name, _), f) in study.tire_scatter.iter().zip(&inputs[k..]) {
-                let v = base.get(name).unwrap_or(f64::NAN) * (1.0 + f);
-                if let Err(e) = tire.set(name, v) {
-                    bad = Some(e.to_string());
+    map_samples(study, seed, start, stop, |nu, inputs| {
+        let k = inputs.len() - study.tire_scatter.len();
+        let mut tire = *base;
+        let mut bad = None;
+        for ((name, _), f) in study.tire_scatter.iter().zip(&inputs[k..]) {
+            let v = base.get(name).unwrap_or(f64::NAN) * (1.0 + f);
+            if let Err(e) = tire.set(name, v) {
+                bad = Some(e.to_string());
+            }
+        }
+        speeds
+            .iter()
+            .map(|&v| {
+                if let Some(e) = &bad {
+                    return Err(e.clone());
                 }
-            }
-            let outputs = speeds
-                .iter()
-                .map(|&v| {
-                    if let Some(e) = &bad {
-                        return Err(e.clone());
-                    }
-                    let model = crate::rolling::Setup::new(&tire, load, v, opts)
-                        .and_then(|s| LinearModel::new(&s, n_orders))
-                        .map_err(|e| e.to_string())?;
-                    output(&model, &nu)
-                })
-                .collect();
-            SampleResult {
-                index,
-                inputs,
-                outputs,
-            }
-        })
-        .collect()
+                let model = crate::rolling::Setup::new(&tire, load, v, opts)
+                    .and_then(|s| LinearModel::new(&s, n_orders))
+                    .map_err(|e| e.to_string())?;
+                output(&model, nu)
+            })
+            .collect()
+    })
 }
 
 #[cfg(test)]

@@ -225,7 +225,17 @@ impl Setup {
     /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for a belt state q,
     /// with R_e and omega held, for the uniform tread (or `tread` if given).
     pub fn contact_at(&self, q: &Vector3<f64>, state: &mut ContactState) -> Result<Vector3<f64>> {
-        let d = self.loaded_radius + q[1];
+        self.contact_at_height(self.loaded_radius, q, state)
+    }
+
+    /// [`Setup::contact_at`] with the spindle at `loaded_radius` instead of the setup's.
+    fn contact_at_height(
+        &self,
+        loaded_radius: f64,
+        q: &Vector3<f64>,
+        state: &mut ContactState,
+    ) -> Result<Vector3<f64>> {
+        let d = loaded_radius + q[1];
         let s = -q[0] - self.tire.r * q[2];
         let sol = solve_prepared(
             &self.prepared,
@@ -258,8 +268,6 @@ impl Setup {
     /// returns the belt state q with `F_c(q) = K q` (chord Newton with the setup's
     /// Jacobian). The static spindle load is `k_bz q[1]`.
     pub fn static_at_spindle(&self, loaded_radius: f64) -> Result<Vector3<f64>> {
-        let mut probe = self.clone();
-        probe.loaded_radius = loaded_radius;
         let k = Matrix3::from_diagonal(&Vector3::new(
             self.tire.k_bx,
             self.tire.k_bz,
@@ -271,7 +279,7 @@ impl Setup {
         let mut q = self.q0;
         let mut state = self.state.clone();
         for it in 1..=100 {
-            let g = probe.contact_at(&q, &mut state)? - k * q;
+            let g = self.contact_at_height(loaded_radius, &q, &mut state)? - k * q;
             let dq = chord * g;
             q -= dq;
             if dq[0]
@@ -317,7 +325,6 @@ pub struct BandSolver {
     /// here), not cumulative, and far below the 1e-10 m tolerance.
     t_fast: MatF32,
     sin_cos_phi: Vec<(f64, f64)>,
-    j_inv: Option<DMatrix<f64>>,
     /// `J^-1` in f32: the chord iteration only needs an approximate inverse (the
     /// residual and `du = T dq` stay in f64, so `u = T q` holds to roundoff).
     pj: MatF32,
@@ -333,8 +340,6 @@ pub struct BandSolver {
     active: Vec<bool>,
     /// Jacobian refreshes (inversions) so far.
     pub refreshes: usize,
-    /// Band moves so far.
-    pub rebuilds: usize,
     /// Chord iterations so far.
     pub iterations: usize,
 }
@@ -361,7 +366,6 @@ impl BandSolver {
             t_bb: DMatrix::zeros(0, 0),
             t_fast: MatF32::default(),
             sin_cos_phi: Vec::new(),
-            j_inv: None,
             pj: MatF32::default(),
             j_active: Vec::new(),
             force: Vector3::zeros(),
@@ -374,7 +378,6 @@ impl BandSolver {
             jacs: Vec::new(),
             active: Vec::new(),
             refreshes: 0,
-            rebuilds: 0,
             iterations: 0,
         };
         let (lo, hi) = (
@@ -415,14 +418,13 @@ impl BandSolver {
         self.u = &self.t_bb * &self.q;
         self.t_fast = MatF32::from_dmatrix(&self.t_bb);
         self.sin_cos_phi = (lo..=hi).map(|j| problem.grid.phi(j).sin_cos()).collect();
-        self.j_inv = None;
+        self.pj = MatF32::default();
         self.history.clear();
         self.r = DVector::zeros(3 * nb);
         self.dq = DVector::zeros(3 * nb);
         self.du = DVector::zeros(3 * nb);
         self.jacs = vec![Matrix3::zeros(); nb];
         self.active = vec![false; nb];
-        self.rebuilds += 1;
     }
 
     /// Quadratic (early on linear) extrapolation of the last solutions; the history
@@ -506,7 +508,6 @@ impl BandSolver {
             residual: f64::NAN,
         })?;
         self.pj = MatF32::from_dmatrix(&inv);
-        self.j_inv = Some(inv);
         self.j_active = self.active.clone();
         self.refreshes += 1;
         Ok(())
@@ -578,7 +579,7 @@ impl BandSolver {
                 });
             }
             let m3 = 3 * (self.hi - self.lo + 1);
-            if self.j_inv.is_none() || self.active != self.j_active {
+            if self.pj.is_empty() || self.active != self.j_active {
                 self.refresh()?;
             }
             self.pj

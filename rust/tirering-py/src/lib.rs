@@ -841,10 +841,7 @@ fn montecarlo_batch<'py>(
             );
             return Ok((st.input_names(), r));
         }
-        let models: Vec<LinearModel> = linear_models(&t, load, &speeds, n_harmonics, &opts)?
-            .iter()
-            .map(|m| (**m).clone())
-            .collect();
+        let models = linear_models(&t, load, &speeds, n_harmonics, &opts)?;
         Ok((
             st.input_names(),
             montecarlo::run_batch(&st, &models, seed, start, stop),
