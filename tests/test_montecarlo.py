@@ -32,6 +32,20 @@ STUDY = {
 }
 
 
+def _case_of(row):
+    """The non-uniformities of one drawn sample of STUDY, rebuilt from its input columns."""
+    return {
+        "unbalance": tr.Unbalance(row.unbalance_mass, row.unbalance_angle),
+        "runout": tr.Runout.harmonic(row.runout_h1_amplitude, row.runout_h1_angle, 1)
+        + tr.Runout.harmonic(row.runout_h2_amplitude, row.runout_h2_angle, 2),
+        "rim_runout": tr.Runout.harmonic(row.rim_runout_h1_amplitude, row.rim_runout_h1_angle, 1),
+        "mounting_angle": row.mounting_angle,
+        "stiffness_variation": tr.StiffnessVariation.harmonic(
+            row.stiffness_variation_h1_amplitude, row.stiffness_variation_h1_angle, 1
+        ),
+    }
+
+
 @pytest.fixture(scope="module")
 def study():
     return mc.Study.from_dict(STUDY)
@@ -86,14 +100,7 @@ def test_sample_outputs_equal_the_fast_solver_for_its_drawn_inputs(study):
         study.tire,
         150.0,
         n_harmonics=3,
-        unbalance=tr.Unbalance(row.unbalance_mass, row.unbalance_angle),
-        runout=tr.Runout.harmonic(row.runout_h1_amplitude, row.runout_h1_angle, 1)
-        + tr.Runout.harmonic(row.runout_h2_amplitude, row.runout_h2_angle, 2),
-        rim_runout=tr.Runout.harmonic(row.rim_runout_h1_amplitude, row.rim_runout_h1_angle, 1),
-        mounting_angle=row.mounting_angle,
-        stiffness_variation=tr.StiffnessVariation.harmonic(
-            row.stiffness_variation_h1_amplitude, row.stiffness_variation_h1_angle, 1
-        ),
+        **_case_of(row),
     )
     for k in (1, 2):
         assert row[f"fz_h{k}_pp"] == pytest.approx(r.harmonics("fz").peak_to_peak[k - 1], rel=1e-12)
@@ -232,14 +239,7 @@ def test_tire_scatter_samples_match_their_own_tire(study):
         tire,
         120.0,
         n_harmonics=3,
-        unbalance=tr.Unbalance(row.unbalance_mass, row.unbalance_angle),
-        runout=tr.Runout.harmonic(row.runout_h1_amplitude, row.runout_h1_angle, 1)
-        + tr.Runout.harmonic(row.runout_h2_amplitude, row.runout_h2_angle, 2),
-        rim_runout=tr.Runout.harmonic(row.rim_runout_h1_amplitude, row.rim_runout_h1_angle, 1),
-        mounting_angle=row.mounting_angle,
-        stiffness_variation=tr.StiffnessVariation.harmonic(
-            row.stiffness_variation_h1_amplitude, row.stiffness_variation_h1_angle, 1
-        ),
+        **_case_of(row),
     )
     assert row.fz_h1_pp == pytest.approx(r.harmonics("fz").peak_to_peak[0], rel=1e-12)
     with pytest.raises(tr.ParameterError) as info:

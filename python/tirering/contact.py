@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -11,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from . import _tirering
-from .errors import parameter_error
+from .errors import parameter_error, require_int, require_real
 from .tire import Tire
 
 KMH = 1.0 / 3.6
@@ -86,12 +85,6 @@ class ContactResult:
         )
 
 
-def _real(name: str, value: Any, allowed: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise parameter_error(name, value, allowed)
-    return float(value)
-
-
 def solve_contact(
     tire: Tire,
     load: float | None = None,
@@ -121,32 +114,28 @@ def solve_contact(
     """
     kwargs: dict[str, Any] = {}
     if load is not None:
-        kwargs["load"] = _real("load", load, "finite and > 0 N")
+        kwargs["load"] = require_real("load", load, "finite and > 0 N")
     if loaded_radius is not None:
-        kwargs["loaded_radius"] = _real("loaded_radius", loaded_radius, "finite and > 0 m")
+        kwargs["loaded_radius"] = require_real("loaded_radius", loaded_radius, "finite and > 0 m")
     if omega is not None and speed_kmh is not None:
         raise parameter_error("speed_kmh", speed_kmh, "not together with omega")
     if omega is not None:
-        kwargs["omega"] = _real("omega", omega, "finite and >= 0 rad/s")
+        kwargs["omega"] = require_real("omega", omega, "finite and >= 0 rad/s")
     if speed_kmh is not None:
-        kwargs["speed"] = _real("speed_kmh", speed_kmh, "finite and > 0 km/h") * KMH
+        kwargs["speed"] = require_real("speed_kmh", speed_kmh, "finite and > 0 km/h") * KMH
     if effective_radius is not None:
-        kwargs["effective_radius"] = _real("effective_radius", effective_radius, "finite and > 0 m")
-    if isinstance(n_max, bool) or not isinstance(n_max, int) or n_max < 0:
-        raise parameter_error("n_max", n_max, "an integer >= 8")
-    if (
-        isinstance(max_iterations, bool)
-        or not isinstance(max_iterations, int)
-        or max_iterations < 1
-    ):
-        raise parameter_error("max_iterations", max_iterations, "an integer >= 1")
+        kwargs["effective_radius"] = require_real(
+            "effective_radius", effective_radius, "finite and > 0 m"
+        )
+    require_int("n_max", n_max, "an integer >= 8", lambda v: v >= 0)
+    require_int("max_iterations", max_iterations, "an integer >= 1", lambda v: v >= 1)
     d = _tirering.solve_contact(
         tire,
-        window=_real("window", window, "0 < window <= pi/2 rad"),
-        node_spacing=_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        window=require_real("window", window, "0 < window <= pi/2 rad"),
+        node_spacing=require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
         n_max=n_max,
         tread_moment=bool(tread_moment),
-        tol=_real("tol", tol, "finite and > 0"),
+        tol=require_real("tol", tol, "finite and > 0"),
         max_iterations=max_iterations,
         method=method,
         **kwargs,

@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 
 from . import _tirering
-from .errors import parameter_error
+from .errors import require_int, require_real
 from .tire import Tire
 
 
 def _check_omega(omega: float) -> float:
-    if isinstance(omega, bool) or not isinstance(omega, int | float) or not math.isfinite(omega):
-        raise parameter_error("omega", omega, "finite and >= 0 rad/s")
-    if omega < 0:
-        raise parameter_error("omega", omega, "finite and >= 0 rad/s")
-    return float(omega)
+    return require_real("omega", omega, "finite and >= 0 rad/s", lambda v: v >= 0)
 
 
 def modal_coefficients(tire: Tire, n_max: int = 10, omega: float = 0.0) -> pd.DataFrame:
@@ -34,8 +28,7 @@ def natural_frequencies(tire: Tire, n_max: int = 6, omega: float = 0.0) -> pd.Da
     f_fix_bwd (fixed frame, (S_n - a_n) + n omega and (S_n + a_n) - n omega). The
     fixed-frame backward wave turns negative above the mode's critical speed.
     """
-    if isinstance(n_max, bool) or not isinstance(n_max, int) or n_max < 0:
-        raise parameter_error("n_max", n_max, "an integer >= 0")
+    require_int("n_max", n_max, "an integer >= 0", lambda v: v >= 0)
     d = _tirering.wave_frequencies(tire, n_max, _check_omega(omega))
     two_pi = 2.0 * np.pi
     return pd.DataFrame(

@@ -35,7 +35,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from . import _tirering
-from .errors import parameter_error
+from .errors import parameter_error, require_int, require_real
 from .tire import Tire
 
 KMH = 1.0 / 3.6
@@ -70,10 +70,7 @@ def _dist(name: str, spec: Any) -> tuple[str, float, float]:
         raise parameter_error(f"{name}.{sorted(extra)[0]}", "...", f"only {keys} for {kind}")
     vals = []
     for k in keys:
-        v = spec.get(k)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise parameter_error(f"{name}.{k}", v, "a finite number")
-        vals.append(float(v))
+        vals.append(require_real(f"{name}.{k}", spec.get(k), "a finite number"))
     if kind in ("normal",) and vals[1] < 0:
         raise parameter_error(f"{name}.sd", vals[1], ">= 0")
     if kind == "lognormal" and vals[1] < 0:
@@ -100,9 +97,12 @@ def _harmonics(name: str, items: Any, n_harmonics: int) -> list[tuple[int, tuple
         extra = set(h) - {"order", "amplitude", "angle"}
         if extra:
             raise parameter_error(f"{where}.{sorted(extra)[0]}", "...", "order, amplitude, angle")
-        order = h.get("order")
-        if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= n_harmonics:
-            raise parameter_error(f"{where}.order", order, f"an integer 1..{n_harmonics}")
+        order = require_int(
+            f"{where}.order",
+            h.get("order"),
+            f"an integer 1..{n_harmonics}",
+            lambda v: 1 <= v <= n_harmonics,
+        )
         if "amplitude" not in h:
             raise parameter_error(f"{where}.amplitude", None, "present")
         out.append(
@@ -165,28 +165,20 @@ class Study:
         speeds = d.get("speeds_kmh")
         if not isinstance(speeds, Sequence) or isinstance(speeds, str) or not speeds:
             raise parameter_error("speeds_kmh", speeds, "a non-empty list of speeds (km/h)")
-        sp = []
-        for i, v in enumerate(speeds):
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not (math.isfinite(v) and 0 < v <= 400)
-            ):
-                raise parameter_error(f"speeds_kmh[{i}]", v, "0 < speed <= 400 km/h")
-            sp.append(float(v))
-        load = d.get("load", 4000.0)
-        if (
-            isinstance(load, bool)
-            or not isinstance(load, int | float)
-            or not (math.isfinite(load) and load > 0)
-        ):
-            raise parameter_error("load", load, "finite and > 0 N")
+        sp = [
+            require_real(f"speeds_kmh[{i}]", v, "0 < speed <= 400 km/h", lambda v: 0 < v <= 400)
+            for i, v in enumerate(speeds)
+        ]
+        load = require_real("load", d.get("load", 4000.0), "finite and > 0 N", lambda v: v > 0)
         outputs = d.get("outputs", {})
         if not isinstance(outputs, Mapping):
             raise parameter_error("outputs", outputs, "a table")
-        nh = outputs.get("harmonics", 10)
-        if isinstance(nh, bool) or not isinstance(nh, int) or not 1 <= nh <= 20:
-            raise parameter_error("outputs.harmonics", nh, "an integer 1..20")
+        nh = require_int(
+            "outputs.harmonics",
+            outputs.get("harmonics", 10),
+            "an integer 1..20",
+            lambda v: 1 <= v <= 20,
+        )
         unb = d.get("unbalance", {})
         if not isinstance(unb, Mapping):
             raise parameter_error("unbalance", unb, "a table with mass, angle, counterbalance")
@@ -221,7 +213,7 @@ class Study:
             raise parameter_error("tire", tire_spec, "'paper', a .toml/.tir path or a table")
         study = cls(
             speeds_kmh=tuple(sp),
-            load=float(load),
+            load=load,
             n_harmonics=nh,
             unbalance_mass=mass,
             unbalance_angle=_dist("unbalance.angle", unb.get("angle", "uniform_angle")),

@@ -15,13 +15,11 @@ import numpy as np
 import pandas as pd
 
 from . import _tirering
-from .errors import parameter_error
+from .errors import parameter_error, require_int, require_real
 
 
 def _finite(name: str, value: Any, allowed: str = "finite") -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise parameter_error(name, value, allowed)
-    return float(value)
+    return require_real(name, value, allowed)
 
 
 @dataclass(frozen=True)
@@ -64,8 +62,7 @@ class _Fourier:
         material angle ``angle``."""
         amp = _finite(f"{cls._name}.amplitude", amplitude)
         ang = _finite(f"{cls._name}.angle", angle)
-        if isinstance(order, bool) or not isinstance(order, int) or order < 1:
-            raise parameter_error(f"{cls._name}.order", order, "an integer >= 1")
+        require_int(f"{cls._name}.order", order, "an integer >= 1", lambda v: v >= 1)
         c = [0.0] * (order + 1)
         s = [0.0] * (order + 1)
         c[order] = amp * math.cos(order * ang)

@@ -3,7 +3,6 @@ their harmonics, and speed sweeps."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -13,7 +12,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from . import _tirering
-from .errors import ConvergenceError, ParameterError, parameter_error
+from .errors import ConvergenceError, ParameterError, parameter_error, require_int, require_real
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .tire import Tire
 
@@ -34,9 +33,7 @@ class Case:
 
     def to_core(self) -> dict[str, Any]:
         d: dict[str, Any] = {"counterbalance": bool(self.counterbalance)}
-        if isinstance(self.mounting_angle, bool) or not math.isfinite(self.mounting_angle):
-            raise parameter_error("mounting_angle", self.mounting_angle, "finite (rad)")
-        d["mounting_angle"] = float(self.mounting_angle)
+        d["mounting_angle"] = require_real("mounting_angle", self.mounting_angle, "finite (rad)")
         for key, series in (
             ("runout", self.runout),
             ("rim", self.rim_runout),
@@ -154,8 +151,7 @@ def _options(
         ("n_harmonics", n_harmonics),
         ("n_max", n_max),
     ):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise parameter_error(name, v, "a non-negative integer")
+        require_int(name, v, "a non-negative integer", lambda v: v >= 0)
     if dt is not None and (isinstance(dt, bool) or not isinstance(dt, int | float)):
         raise parameter_error("dt", dt, "a positive number of seconds or None")
     return {
@@ -172,13 +168,7 @@ def _options(
 
 
 def _speed(speed_kmh: Any) -> float:
-    if (
-        isinstance(speed_kmh, bool)
-        or not isinstance(speed_kmh, int | float)
-        or not (math.isfinite(speed_kmh) and speed_kmh > 0)
-    ):
-        raise parameter_error("speed_kmh", speed_kmh, "finite and > 0 km/h")
-    return float(speed_kmh)
+    return require_real("speed_kmh", speed_kmh, "finite and > 0 km/h", lambda v: v > 0)
 
 
 def _harmonics_of(d: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
@@ -361,9 +351,8 @@ def static_state(tire: Tire, load: float = 4000.0, speed_kmh: float = 0.0, **opt
     setup): spindle height ``loaded_radius``, ``effective_radius``, ``omega``, the
     static belt state ``q0`` = [x_b, z_b, theta_b], the contact Jacobian, the tangent
     vertical stiffness at the fixed spindle (N/m) and the coupled belt frequencies (Hz)."""
-    if isinstance(speed_kmh, bool) or not math.isfinite(speed_kmh) or speed_kmh < 0:
-        raise parameter_error("speed_kmh", speed_kmh, "finite and >= 0 km/h")
-    return dict(_tirering.rolling_setup(tire, float(load), float(speed_kmh) * KMH, **options))
+    speed = require_real("speed_kmh", speed_kmh, "finite and >= 0 km/h", lambda v: v >= 0)
+    return dict(_tirering.rolling_setup(tire, float(load), speed * KMH, **options))
 
 
 @dataclass(frozen=True)

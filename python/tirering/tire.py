@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -169,11 +168,3 @@ def _is_path(source: str) -> bool:
 
 def _toml_string(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def _check_finite(name: str, value: float, allowed: str, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise parameter_error(name, value, allowed)
-    if positive and value <= 0:
-        raise parameter_error(name, value, allowed)
-    return float(value)
