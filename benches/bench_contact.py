@@ -51,6 +51,62 @@ def numpy_kernel(t: tr.Tire, omega: float, phi: np.ndarray, n_max: int) -> np.nd
     return blocks.transpose(0, 2, 1, 3).reshape(3 * len(phi), 3 * len(phi))
 
 
+def node_forces(t, phi, u, r_l, x_tip, h, kn, kt):
+    """Tread kinematics, forces, generalised forces Q and Jacobians H (SPEC §4)."""
+    ub, vb, beta = u[:, 0], u[:, 1], u[:, 2]
+    eta = phi + beta
+    sb, cb = np.sin(beta), np.cos(beta)
+    se, ce = np.sin(eta), np.cos(eta)
+    us = r_l * ce + x_tip * se - (t.R + ub) * cb - vb * sb
+    vs = -r_l * se + x_tip * ce + (t.R + ub) * sb - vb * cb
+    fn, ft = kn * (us - h), kt * vs
+    q = np.stack(
+        [(fn * cb - ft * sb) / t.R, (fn * sb + ft * cb) / t.R, (us * ft - vs * fn) / t.R**2], axis=1
+    )
+    dus = np.stack([-cb, -sb, vs], axis=1)
+    dvs = np.stack([sb, -cb, -us], axis=1)
+    dfn, dft = kn[:, None] * dus, kt * dvs
+    dfu = dfn * cb[:, None] - dft * sb[:, None]
+    dfv = dfn * sb[:, None] + dft * cb[:, None]
+    dfu[:, 2] += -fn * sb - ft * cb
+    dfv[:, 2] += fn * cb - ft * sb
+    dm = dus * ft[:, None] + us[:, None] * dft - dvs * fn[:, None] - vs[:, None] * dfn
+    jac = np.stack([dfu / t.R, dfv / t.R, dm / t.R**2], axis=1)
+    # resultant on the ring, model axes [F_x, F_z, M_y]
+    fzj = -fn * ce + ft * se
+    fxj = fn * se + ft * ce
+    sp, cp = np.sin(phi), np.cos(phi)
+    px = (t.R + ub) * sp + vb * cp
+    pz = -(t.R + ub) * cp + vb * sp
+    myj = px * fzj - pz * fxj + q[:, 2] * t.R**2
+    return us, q, jac, np.stack([fxj, fzj, myj], axis=1)
+
+
+def contact(t, tmat, phi, u, r_l, x_tip, h, kn, kt, tol=1e-10, max_it=50):
+    """Re-linearised Newton on the active nodes from the warm start ``u``, with
+    np.linalg.solve each iteration: (U, resultant [F_x, F_z, M_y] model axes, iterations)."""
+    active = node_forces(t, phi, u, r_l, x_tip, h, kn, kt)[0] < h
+    for it in range(1, max_it + 1):
+        a = np.flatnonzero(active)
+        _, q, jac, _ = node_forces(t, phi[a], u[a], r_l, x_tip[a], h[a], kn[a], kt)
+        idx = (3 * a[:, None] + np.arange(3)).ravel()
+        t_aa = tmat[np.ix_(idx, idx)]
+        ht = np.einsum("irs,isj->irj", jac, t_aa.reshape(len(a), 3, -1)).reshape(3 * len(a), -1)
+        f = q - np.einsum("irs,is->ir", jac, u[a])
+        qa = np.linalg.solve(np.eye(3 * len(a)) - ht, f.ravel())
+        u_new = (tmat[:, idx] @ qa).reshape(-1, 3)
+        du = np.max(np.abs((u_new - u) * [1, 1, t.R]))
+        u = u_new
+        proposed = node_forces(t, phi, u, r_l, x_tip, h, kn, kt)[0] < h
+        if np.array_equal(proposed, active) and du < tol:
+            res = node_forces(
+                t, phi[active], u[active], r_l, x_tip[active], h[active], kn[active], kt
+            )[3].sum(axis=0)
+            return u, res, it
+        active = proposed
+    raise RuntimeError("numpy peer contact did not converge")
+
+
 def numpy_contact(
     t: tr.Tire,
     tmat: np.ndarray,
@@ -60,50 +116,16 @@ def numpy_contact(
     tol: float = 1e-10,
     max_it: int = 50,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Re-linearised Newton on the active nodes, np.linalg.solve each iteration."""
+    """The uniform standalone contact from a cold start: (U, active set, iterations)."""
     ds = t.R * (phi[1] - phi[0])
-    kn, kt = t.k_tread_n * ds, t.k_tread_t * ds
-    u = np.zeros((len(phi), 3))
-    x_tip = r_e * phi
-
-    def kin(u):
-        eta = phi + u[:, 2]
-        sb, cb = np.sin(u[:, 2]), np.cos(u[:, 2])
-        us = r_l * np.cos(eta) + x_tip * np.sin(eta) - (t.R + u[:, 0]) * cb - u[:, 1] * sb
-        vs = -r_l * np.sin(eta) + x_tip * np.cos(eta) + (t.R + u[:, 0]) * sb - u[:, 1] * cb
-        return us, vs, sb, cb
-
-    active = kin(u)[0] < t.h0
-    for it in range(1, max_it + 1):
-        a = np.flatnonzero(active)
-        us, vs, sb, cb = (x[a] for x in kin(u))
-        fn, ft = kn * (us - t.h0), kt * vs
-        q = np.stack(
-            [(fn * cb - ft * sb) / t.R, (fn * sb + ft * cb) / t.R, (us * ft - vs * fn) / t.R**2],
-            axis=1,
-        )
-        dus = np.stack([-cb, -sb, vs], axis=1)
-        dvs = np.stack([sb, -cb, -us], axis=1)
-        dfn, dft = kn * dus, kt * dvs
-        dfu = dfn * cb[:, None] - dft * sb[:, None]
-        dfv = dfn * sb[:, None] + dft * cb[:, None]
-        dfu[:, 2] += -fn * sb - ft * cb
-        dfv[:, 2] += fn * cb - ft * sb
-        dm = dus * ft[:, None] + us[:, None] * dft - dvs * fn[:, None] - vs[:, None] * dfn
-        h = np.stack([dfu / t.R, dfv / t.R, dm / t.R**2], axis=1)  # (na, 3, 3)
-        idx = (3 * a[:, None] + np.arange(3)).ravel()
-        t_aa = tmat[np.ix_(idx, idx)]
-        ht = np.einsum("irs,isj->irj", h, t_aa.reshape(len(a), 3, -1)).reshape(3 * len(a), -1)
-        f = q - np.einsum("irs,is->ir", h, u[a])
-        qa = np.linalg.solve(np.eye(3 * len(a)) - ht, f.ravel())
-        u_new = (tmat[:, idx] @ qa).reshape(-1, 3)
-        du = np.max(np.abs((u_new - u) * [1, 1, t.R]))
-        u = u_new
-        proposed = kin(u)[0] < t.h0
-        if np.array_equal(proposed, active) and du < tol:
-            return u, active, it
-        active = proposed
-    raise RuntimeError("numpy peer did not converge")
+    h = np.full(len(phi), t.h0)
+    kn = np.full(len(phi), t.k_tread_n * ds)
+    kt = t.k_tread_t * ds
+    u, _, its = contact(
+        t, tmat, phi, np.zeros((len(phi), 3)), r_l, r_e * phi, h, kn, kt, tol, max_it
+    )
+    active = node_forces(t, phi, u, r_l, r_e * phi, h, kn, kt)[0] < h
+    return u, active, its
 
 
 def median_time(fn, repeat: int) -> float:

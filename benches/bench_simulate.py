@@ -18,63 +18,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_contact import numpy_kernel  # noqa: E402
+from bench_contact import contact, numpy_kernel  # noqa: E402
 
 import tirering as tr  # noqa: E402
-
-
-def node_forces(t, phi, u, r_l, x_tip, h, kn, kt):
-    """Tread kinematics, forces, generalised forces Q and Jacobians H (SPEC §4)."""
-    ub, vb, beta = u[:, 0], u[:, 1], u[:, 2]
-    eta = phi + beta
-    sb, cb = np.sin(beta), np.cos(beta)
-    se, ce = np.sin(eta), np.cos(eta)
-    us = r_l * ce + x_tip * se - (t.R + ub) * cb - vb * sb
-    vs = -r_l * se + x_tip * ce + (t.R + ub) * sb - vb * cb
-    fn, ft = kn * (us - h), kt * vs
-    q = np.stack(
-        [(fn * cb - ft * sb) / t.R, (fn * sb + ft * cb) / t.R, (us * ft - vs * fn) / t.R**2], axis=1
-    )
-    dus = np.stack([-cb, -sb, vs], axis=1)
-    dvs = np.stack([sb, -cb, -us], axis=1)
-    dfn, dft = kn[:, None] * dus, kt * dvs
-    dfu = dfn * cb[:, None] - dft * sb[:, None]
-    dfv = dfn * sb[:, None] + dft * cb[:, None]
-    dfu[:, 2] += -fn * sb - ft * cb
-    dfv[:, 2] += fn * cb - ft * sb
-    dm = dus * ft[:, None] + us[:, None] * dft - dvs * fn[:, None] - vs[:, None] * dfn
-    jac = np.stack([dfu / t.R, dfv / t.R, dm / t.R**2], axis=1)
-    # resultant on the ring, model axes [F_x, F_z, M_y]
-    fzj = -fn * ce + ft * se
-    fxj = fn * se + ft * ce
-    sp, cp = np.sin(phi), np.cos(phi)
-    px = (t.R + ub) * sp + vb * cp
-    pz = -(t.R + ub) * cp + vb * sp
-    myj = px * fzj - pz * fxj + q[:, 2] * t.R**2
-    return us, q, jac, np.stack([fxj, fzj, myj], axis=1)
-
-
-def contact(t, tmat, phi, u, r_l, x_tip, h, kn, kt, tol=1e-10, max_it=50):
-    active = node_forces(t, phi, u, r_l, x_tip, h, kn, kt)[0] < h
-    for _ in range(max_it):
-        a = np.flatnonzero(active)
-        _, q, jac, _ = node_forces(t, phi[a], u[a], r_l, x_tip[a], h[a], kn[a], kt)
-        idx = (3 * a[:, None] + np.arange(3)).ravel()
-        t_aa = tmat[np.ix_(idx, idx)]
-        ht = np.einsum("irs,isj->irj", jac, t_aa.reshape(len(a), 3, -1)).reshape(3 * len(a), -1)
-        f = q - np.einsum("irs,is->ir", jac, u[a])
-        qa = np.linalg.solve(np.eye(3 * len(a)) - ht, f.ravel())
-        u_new = (tmat[:, idx] @ qa).reshape(-1, 3)
-        du = np.max(np.abs((u_new - u) * [1, 1, t.R]))
-        u = u_new
-        proposed = node_forces(t, phi, u, r_l, x_tip, h, kn, kt)[0] < h
-        if np.array_equal(proposed, active) and du < tol:
-            res = node_forces(
-                t, phi[active], u[active], r_l, x_tip[active], h[active], kn[active], kt
-            )[3].sum(axis=0)
-            return u, res
-        active = proposed
-    raise RuntimeError("numpy peer contact did not converge")
 
 
 def peer_revolution(tire, st, sim, m_a, y1):
@@ -101,7 +47,7 @@ def peer_revolution(tire, st, sim, m_a, y1):
         theta = phi - omega * time_ - q[2]
         h = tire.h0 + y1 * np.cos(theta)
         x_tip = r_e * phi - q[0] - tire.R * q[2]
-        u, f = contact(tire, tmat, phi, u, r_l + q[1], x_tip, h, kn0, kt)
+        u, f, _ = contact(tire, tmat, phi, u, r_l + q[1], x_tip, h, kn0, kt)
         ang = omega * time_ + q[2]
         a = m_a * r_ua * omega**2
         return u, f + np.array([a * math.sin(ang), -a * math.cos(ang), 0.0])
