@@ -6,15 +6,15 @@ from pathlib import Path
 import pytest
 
 import tirering as tr
-from tirering.tir import read_tir, vertical_stiffness_report
+from tirering.fit import vertical_stiffness_report
+from tirering.tir import read_tir
 
-SHARED = (
-    Path(__file__).resolve().parents[1].parent / "shared" / "data" / "MagicFormula61_Parameters.tir"
-)
-FIXTURE = Path(__file__).parent / "data" / "small_rigid_ring.tir"
+DATA = Path(__file__).parent / "data"
+#: MIT-licensed MF 6.1 property file vendored from MFeval.jl (LICENSE-MFeval_julia.txt)
+SHARED = DATA / "MagicFormula61_Parameters.tir"
+FIXTURE = DATA / "small_rigid_ring.tir"
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="../shared/data is not beside this checkout")
 def test_real_mf61_file(tire):
     t = tr.Tire.from_tir(SHARED)
     assert t.m_b == 7.0 and t.I_b == 0.6

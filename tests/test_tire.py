@@ -1,7 +1,11 @@
 """Tire parameter object: paper values, replace, dict/TOML round trip."""
 
+import ast
 import dataclasses
+import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 import tirering as tr
@@ -37,3 +41,115 @@ def test_toml_missing_field(tire):
     with pytest.raises(tr.ParameterError) as info:
         tr.Tire.from_dict(d)
     assert info.value.parameter == "k_u"
+
+
+def _random_tire(tire, rng):
+    """The paper's tire with every float field perturbed to a full-precision value."""
+    changes = {k: getattr(tire, k) * (1.0 + 0.2 * rng.uniform(-1, 1)) for k in tr.FIELD_DOCS}
+    changes["zeta_bt"] = 0.0
+    return tire.replace(**changes, name='odd "name" \\ with\nnewline, tab\t, é, \x7f')
+
+
+def test_toml_round_trip_is_exact_with_metadata(tire, tmp_path):
+    rng = np.random.default_rng(7)
+    meta = {
+        "FNOMIN": 6752.0,
+        "count": 3,
+        "flag": True,
+        "tiny": 5e-324,
+        "third": 1.0 / 3.0,
+        "source": "C:\\tires\\my file.tir",
+        "key with space": "x",
+        "fit": {"max_rel_error": 0.0123, "free": "EI, k_u", "nested": {"a": -0.0}},
+    }
+    for _ in range(5):
+        t = dataclasses.replace(_random_tire(tire, rng), metadata=meta)
+        path = tmp_path / "t.toml"
+        text = t.to_toml(path)
+        assert path.read_text(encoding="utf-8") == text
+        for back in (tr.Tire.from_toml(path), tr.Tire.from_toml(text), tr.Tire.from_file(path)):
+            assert back == t and back.name == t.name
+            for k in tr.FIELD_DOCS:  # bit for bit, not approximately
+                assert getattr(back, k).hex() == getattr(t, k).hex()
+            assert back.metadata == meta
+            assert type(back.metadata["count"]) is int
+            assert math.copysign(1.0, back.metadata["fit"]["nested"]["a"]) == -1.0
+
+
+def test_to_toml_without_path_returns_text_only(tire, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    text = tire.to_toml()
+    assert text.startswith("[tire]\n") and list(tmp_path.iterdir()) == []
+
+
+def test_from_file_dispatches_on_suffix(tire, tmp_path):
+    tir = Path(__file__).parent / "data" / "small_rigid_ring.tir"
+    assert tr.Tire.from_file(tir) == tr.Tire.from_tir(tir)
+    upper = tmp_path / "TIRE.TOML"
+    tire.to_toml(upper)
+    assert tr.Tire.from_file(upper) == tire
+
+
+@pytest.mark.parametrize("name", ["missing.toml", "missing.tir", "tire.json", "tire"])
+def test_from_file_bad_path(tmp_path, name):
+    path = tmp_path / name
+    if name in ("tire.json", "tire"):
+        path.write_text("[tire]\n")
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_file(path)
+    assert info.value.parameter == "path"
+    assert ".toml" in info.value.allowed and ".tir" in info.value.allowed
+
+
+def test_from_toml_errors(tmp_path):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_toml(tmp_path / "nope.toml")
+    assert info.value.parameter == "path"
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_toml("[tire]\nb = = 1\n")
+    assert info.value.parameter == "source"
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_toml("[other]\nb = 1.0\n")
+    assert info.value.parameter == "tire"
+    with pytest.raises(tr.ParameterError) as info:
+        dataclasses.replace(tr.Tire.paper_205_55r16(), metadata={"x": [1, 2]}).to_toml()
+    assert info.value.parameter == "metadata.x"
+
+
+def _imports(path: Path) -> set[str]:
+    """Sibling modules of the package imported anywhere in ``path`` (also inside
+    functions), except under ``if TYPE_CHECKING:``."""
+    tree = ast.parse(path.read_text())
+    skip: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            skip |= {id(n) for b in node.body for n in ast.walk(b)}
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 1 and id(node) not in skip:
+            if node.module:
+                out.add(node.module.split(".")[0])
+            else:
+                out |= {a.name for a in node.names}
+    return out
+
+
+def test_no_import_cycle_through_the_tire_modules():
+    """tire.py -> tir.py -> rolling.py -> tire.py was a cycle (issue #7): the .tir
+    reader is a parser, and no module that tire.py needs imports the model."""
+    pkg = Path(tr.__file__).parent
+    graph = {p.stem: _imports(p) for p in pkg.glob("*.py")}
+    assert "rolling" in graph["fit"]  # the scan sees real imports
+
+    def reach(start: str) -> set[str]:
+        seen, todo = set(), [start]
+        while todo:
+            for m in graph.get(todo.pop(), ()):
+                if m not in seen:
+                    seen.add(m)
+                    todo.append(m)
+        return seen
+
+    for module in ("tire", "tir", "fit"):
+        assert module not in reach(module), f"{module} imports itself through {reach(module)}"
+    assert reach("tir") <= {"errors", "_tirering"}

@@ -5,6 +5,9 @@ FREQ_LONG -> k_bx = k_bz = m_b (2 pi FREQ_LONG)^2, FREQ_WINDUP -> k_bt = I_b (2 
 FREQ_WINDUP)^2, DAMP_LONG -> zeta_bx = zeta_bz, DAMP_WINDUP -> zeta_bt. UNLOADED_RADIUS,
 WIDTH, NOMPRES, FNOMIN and VERTICAL_STIFFNESS are kept as metadata; the flexible ring
 comes from ``base`` (default: the paper's tire) and is never rewritten silently.
+
+This module is a parser only: it knows nothing of the model (the comparison of a
+tire with its file lives in :mod:`tirering.fit`).
 """
 
 from __future__ import annotations
@@ -13,8 +16,6 @@ import math
 import re
 from pathlib import Path
 from typing import Any
-
-import pandas as pd
 
 from .errors import parameter_error
 
@@ -109,41 +110,3 @@ def rigid_ring_from_tir(path: str | Path) -> tuple[dict[str, float], dict[str, A
         if v is not None:
             meta[key] = v
     return params, meta
-
-
-def vertical_stiffness_report(tire: Any, load: float | None = None) -> pd.DataFrame:
-    """Compare the model's static vertical stiffness (tangent, of the coupled static
-    state on the fixed spindle, at FNOMIN or ``load``) with the file's
-    VERTICAL_STIFFNESS. Columns: quantity, model, tir, ratio (model / tir)."""
-    from .rolling import static_state
-
-    meta = dict(tire.metadata)
-    fz = load if load is not None else meta.get("FNOMIN")
-    if fz is None:
-        raise parameter_error("load", None, "given, or FNOMIN in the tire's metadata")
-    st = static_state(tire, float(fz), 0.0)
-    k_model = st["tangent_vertical_stiffness"]
-    k_tir = meta.get("VERTICAL_STIFFNESS")
-    rows = [
-        {
-            "quantity": f"vertical stiffness at {float(fz):.0f} N (N/m)",
-            "model": k_model,
-            "tir": k_tir,
-            "ratio": k_model / k_tir if k_tir else math.nan,
-        },
-        {
-            "quantity": "free radius (m)",
-            "model": tire.free_radius,
-            "tir": meta.get("UNLOADED_RADIUS"),
-            "ratio": tire.free_radius / meta["UNLOADED_RADIUS"]
-            if meta.get("UNLOADED_RADIUS")
-            else math.nan,
-        },
-        {
-            "quantity": "deflection at that load (m)",
-            "model": tire.free_radius - st["loaded_radius"],
-            "tir": float(fz) / k_tir if k_tir else None,
-            "ratio": math.nan,
-        },
-    ]
-    return pd.DataFrame(rows)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -11,6 +13,7 @@ from typing import Any
 
 from . import _tirering
 from .errors import parameter_error
+from .tir import rigid_ring_from_tir
 
 #: Field name -> (unit, description), in declaration order.
 FIELD_DOCS: dict[str, tuple[str, str]] = {
@@ -94,13 +97,18 @@ class Tire:
         """The rigid-ring group from an MF-Tyre/MF-Swift ``.tir`` file on top of ``base``
         (default: the paper's tire) for the flexible ring. UNLOADED_RADIUS, WIDTH,
         NOMPRES, FNOMIN and VERTICAL_STIFFNESS are kept in ``metadata``; see
-        :func:`tirering.tir.vertical_stiffness_report` to compare stiffnesses."""
-        from .tir import rigid_ring_from_tir
-
-        params, meta = rigid_ring_from_tir(path)
+        :func:`tirering.fit.vertical_stiffness_report` to compare stiffnesses."""
+        params, meta = rigid_ring_from_tir(_existing(path, (".tir",)))
         base = base if base is not None else cls.paper_205_55r16()
         name = f"{base.name} + rigid ring of {Path(path).name}"
         return dataclasses.replace(base, name=name, metadata=meta, **params)
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Tire:
+        """A tire from a file, by its suffix: ``.toml`` (:meth:`from_toml`) or ``.tir``
+        (:meth:`from_tir`). Any other suffix, or a missing file, is a ParameterError."""
+        p = _existing(path, (".toml", ".tir"))
+        return cls.from_toml(p) if p.suffix.lower() == ".toml" else cls.from_tir(p)
 
     def replace(self, **changes: Any) -> Tire:
         """A copy with some fields changed (validated like a new tire)."""
@@ -138,33 +146,85 @@ class Tire:
                 raise parameter_error(key, None, "present (every Tire field is required)")
         return cls(**dict(data))
 
-    def to_toml(self) -> str:
-        """TOML text with a ``[tire]`` table; floats written with full precision."""
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """TOML text with a ``[tire]`` table (floats as ``repr``, so :meth:`from_toml`
+        gives back exactly this tire and its metadata); also written to ``path`` if given.
+        Metadata values may be strings, booleans, integers, floats and (nested)
+        tables of those."""
         lines = ["[tire]", f"name = {_toml_string(self.name)}"]
         for key, (unit, doc) in FIELD_DOCS.items():
             value = getattr(self, key)
             lines.append(f"{key} = {value!r}  # {unit}: {doc}")
         if self.metadata:
-            lines.append("")
-            lines.append("[tire.metadata]")
-            for key, value in self.metadata.items():
-                v = _toml_string(value) if isinstance(value, str) else repr(float(value))
-                lines.append(f"{key} = {v}")
-        return "\n".join(lines) + "\n"
+            _toml_table(lines, "tire.metadata", self.metadata)
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
 
     @classmethod
     def from_toml(cls, source: str | Path) -> Tire:
         """Read a tire from a TOML file path or TOML text with a ``[tire]`` table."""
-        text = Path(source).read_text() if isinstance(source, Path) or _is_path(source) else source
-        data = tomllib.loads(str(text))
-        if "tire" not in data:
+        if isinstance(source, Path) or _is_path(source):
+            text = _existing(source, (".toml",)).read_text(encoding="utf-8")
+        else:
+            text = str(source)
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise parameter_error("source", str(source)[:80], f"valid TOML ({e})") from None
+        if not isinstance(data.get("tire"), dict):
             raise parameter_error("tire", None, "a [tire] table in the TOML document")
         return cls.from_dict(data["tire"])
 
 
+def _existing(path: str | Path, suffixes: tuple[str, ...]) -> Path:
+    """``path`` as a Path if it names an existing file with one of ``suffixes``."""
+    p = Path(path)
+    allowed = "an existing file ending in " + " or ".join(suffixes)
+    if p.suffix.lower() not in suffixes or not p.is_file():
+        raise parameter_error("path", str(path), allowed)
+    return p
+
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: object) -> str:
+    if not isinstance(key, str):
+        raise parameter_error("metadata", key, "string keys")
+    return key if _BARE_KEY.match(key) else _toml_string(key)
+
+
+def _toml_value(key: str, value: object) -> str:
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)  # 'inf' and 'nan' are TOML too
+    raise parameter_error(f"metadata.{key}", value, "a string, bool, int, float or table")
+
+
+def _toml_table(lines: list[str], name: str, table: Mapping[str, Any]) -> None:
+    """Append ``[name]`` with the scalars of ``table``, then its sub-tables."""
+    lines += ["", f"[{name}]"]
+    subtables = []
+    for key, value in table.items():
+        if isinstance(value, Mapping):
+            subtables.append((key, value))
+        else:
+            lines.append(f"{_toml_key(key)} = {_toml_value(str(key), value)}")
+    for key, value in subtables:
+        _toml_table(lines, f"{name}.{_toml_key(key)}", value)
+
+
 def _is_path(source: str) -> bool:
-    return "\n" not in source and "=" not in source and Path(source).exists()
+    return "\n" not in source and "=" not in source and "[" not in source
 
 
 def _toml_string(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """A TOML basic string (JSON's escapes are all valid TOML escapes)."""
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
