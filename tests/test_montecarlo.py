@@ -133,13 +133,42 @@ def test_failed_samples_are_kept_with_their_reason():
     assert failed.fz_h1_pp.isna().all() and df[df.ok].fz_h1_pp.notna().all()
 
 
-def test_summaries(study):
+def test_summaries_against_a_population_with_a_closed_form(tire):
+    """Only the unbalance mass scatters (uniform 0..20 g at a fixed angle): the linear
+    model makes every output proportional to the mass (within 5e-4 relative, 1.2e-4 seen), so
+    exceedance and percentiles follow from the drawn masses and from the uniform law,
+    without the summaries' code."""
+    lo, hi, n = 0.0, 0.02, 4000
+    only_mass = {
+        "speeds_kmh": [60, 150],
+        "outputs": {"harmonics": 2},
+        "unbalance": {"mass": {"dist": "uniform", "low": lo, "high": hi}, "angle": 0.4},
+    }
+    df = mc.run(mc.Study.from_dict(only_mass), n, seed=5, progress=False)
+    for v in (60.0, 150.0):
+        ref = tr.steady_harmonics(tire, v, unbalance=tr.Unbalance(0.01, 0.4), n_harmonics=2)
+        c = ref.harmonics("fz").peak_to_peak[0] / 0.01  # N per kg
+        g = df[df.speed_kmh == v]
+        np.testing.assert_allclose(g.fz_h1_pp, c * g.unbalance_mass, rtol=5e-4)
+        limit = c * 0.013
+        ex = mc.exceedance(df, {"fz_h1_pp": limit}).set_index("speed_kmh").loc[v]
+        assert ex.n == n
+        # exact count; only a mass within the proportionality error of 13 g is ambiguous
+        ambiguous = (np.abs(g.unbalance_mass / 0.013 - 1) < 5e-4).sum()
+        assert abs(ex.probability * n - (g.unbalance_mass > 0.013).sum()) <= ambiguous
+        p = (hi - 0.013) / (hi - lo)
+        assert abs(ex.probability - p) < 4 * math.sqrt(p * (1 - p) / n)
+        q = mc.percentiles(df, ["fz_h1_pp"], q=(0.1, 0.5, 0.9)).set_index("speed_kmh").loc[v]
+        np.testing.assert_allclose(
+            q.fz_h1_pp, c * np.quantile(g.unbalance_mass, q["quantile"]), rtol=5e-4
+        )
+        # and the uniform law's quantiles within sampling error (sd of a quantile of U)
+        sd = (hi - lo) * np.sqrt(q["quantile"] * (1 - q["quantile"]) / n)
+        assert (np.abs(q.fz_h1_pp / c - (lo + (hi - lo) * q["quantile"])) < 4 * sd).all()
+
+
+def test_sensitivity_names_the_driver(study):
     df = mc.run(study, 2000, seed=5, progress=False)
-    ex = mc.exceedance(df, {"fz_h1_pp": 60.0}).set_index("speed_kmh")
-    direct = (df[df.speed_kmh == 150.0].fz_h1_pp > 60.0).mean()
-    assert ex.loc[150.0, "probability"] == pytest.approx(direct)
-    q = mc.percentiles(df, ["fz_h1_pp"], q=(0.5, 0.9))
-    assert len(q) == 4 and (q.groupby("speed_kmh").fz_h1_pp.diff().dropna() > 0).all()
     rank = mc.sensitivity(df, "fx_h1_pp", 150.0)
     # at speed the tangential force is driven by the unbalance mass
     assert rank.input[0] == "unbalance_mass"
@@ -151,9 +180,18 @@ def test_match_mounting_and_balance():
     m = mc.match_mounting(t, r)
     assembly = t + r.__class__(*_shift(r, m))
     assert assembly.amplitude(1) < 1e-12
-    mass, angle = mc.balance(0.015, 0.3, 0.3265, 0.2032)
-    assert mass * 0.2032 == pytest.approx(0.015 * 0.3265)
-    assert angle == pytest.approx(0.3 + math.pi)
+    # the counterweight leaves no centrifugal force at any wheel position: sum the two
+    # point masses' m r w^2 vectors in Cartesian components
+    m_a, a, r_a, r_c = 0.015, 0.3, 0.3265, 0.2032
+    m_c, c = mc.balance(m_a, a, r_a, r_c)
+    assert m_c > 0 and 0 <= c < 2 * math.pi
+    psi = np.linspace(0, 2 * np.pi, 13)
+    for u in (np.cos, np.sin):
+        f = m_a * r_a * u(a + psi) + m_c * r_c * u(c + psi)
+        assert np.abs(f).max() < 1e-15
+    # a balance that cancels is the only one: a 1 % lighter weight leaves 1 % of the force
+    f = m_a * r_a * np.cos(a) + 0.99 * m_c * r_c * np.cos(c)
+    assert abs(f) == pytest.approx(0.01 * m_a * r_a * abs(np.cos(a)), rel=1e-9)
 
 
 def _shift(r, m):

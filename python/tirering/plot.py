@@ -158,3 +158,33 @@ def crossover_vs_angle(
     ax.grid(True, alpha=0.3)
     ax.set_title(title)
     return fig
+
+
+# --- Monte-Carlo studies -------------------------------------------------------
+
+
+def histogram(df: pd.DataFrame, output: str, speed_kmh: float, limit: float | None = None):
+    """Histogram of one output at one speed (matplotlib Figure)."""
+    g = df[df.ok & (df.speed_kmh == speed_kmh)]
+    fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
+    ax.hist(g[output], bins=60)
+    if limit is not None:
+        ax.axvline(limit, color="C3", label=f"limit {limit:g} N")
+        ax.legend()
+    ax.set_xlabel(f"{output} (N)")
+    ax.set_ylabel("samples")
+    ax.set_title(f"{output} at {speed_kmh:g} km/h ({len(g)} samples)")
+    return fig
+
+
+def exceedance_plot(table: pd.DataFrame):
+    """Exceedance probability against speed, one line per output/limit."""
+    fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
+    for (name, lim), g in table.groupby(["output", "limit"]):
+        ax.plot(g.speed_kmh, g.probability, "o-", label=f"{name} > {lim:g} N")
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel("exceedance probability")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    return fig
