@@ -1,10 +1,15 @@
 """The command-line tool's main job writes its figures and tables, consistent with the API."""
 
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
 import pandas as pd
 import pytest
 
 import tirering as tr
-from tirering.cli import main
+from tirering.cli import build_parser, main
 
 FIGURES = (
     "fig3_contact_pressure.png",
@@ -38,6 +43,206 @@ def test_reproduce_writes_figures_and_summary(tmp_path, tire):
     assert set(sweep.speed_kmh) == {80.0, 120.0} and sweep.ok.all()
 
 
+def _fails(capsys, argv, *words):
+    """``main(argv)`` exits 2 with one ``tirering: error:`` line naming ``words``."""
+    assert main(argv) == 2, argv
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tirering: error: "), captured.err
+    assert "Traceback" not in captured.err and captured.out == ""
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
 def test_cli_reports_bad_input(capsys):
-    assert main(["contact", "--load", "-5"]) == 2
-    assert "ParameterError" in capsys.readouterr().err
+    _fails(capsys, ["contact", "--load", "-5"], "--load")
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["contact", "--speed-kmh", "-50"], ["--speed-kmh", "km/h"]),
+        (["contact", "--speed-kmh", "nan"], ["--speed-kmh"]),
+        (["contact", "--load", "abc"], ["--load", "abc"]),
+        (["contact", "--load", "inf"], ["--load"]),
+        (["contact", "--load", "1e6"], []),  # bottoms out (core7: names `load`)
+        (["contact", "--bogus"], ["--bogus"]),
+        (["frequencies", "--speed-kmh", "1e6"], ["--speed-kmh", "400"]),
+        (["frequencies", "--n-max", "10000000"], ["--n-max"]),
+        (["frequencies", "--n-max", "-1"], ["--n-max"]),
+        (["frequencies", "--n-max", "2.5"], ["--n-max"]),
+        ([], ["COMMAND"]),
+        (["nonsense"], ["nonsense"]),
+        (["harmonics"], ["non-uniformity"]),
+        (["harmonics", "--runout-mm", "0.2", "--speeds", "0,60"], ["--speeds"]),
+        (["harmonics", "--runout-mm", "0.2", "--speeds", ""], ["--speeds"]),
+        (["harmonics", "--runout-mm", "0.2", "--speeds", "60,,80"], ["--speeds"]),
+        (["harmonics", "--runout-mm", "0.2", "--method", "magic"], ["--method"]),
+        (["harmonics", "--runout-mm", "20", "--method", "fast"], ["runout", "h0"]),
+        (["harmonics", "--unbalance-kg", "15"], ["--unbalance-kg"]),
+        (["harmonics", "--counterbalance", "--runout-mm", "0.1"], ["--counterbalance"]),
+        (["harmonics", "--stiffness-variation", "2"], ["--stiffness-variation"]),
+        (["harmonics", "--runout-mm", "0.2", "--case", "none.toml"], ["--case"]),
+        (["harmonics", "--case", "none.toml"], ["none.toml"]),
+        (["montecarlo", "missing-study.toml", "--out", "x.parquet"], ["missing-study.toml"]),
+        (["montecarlo", "missing-study.toml"], ["--out"]),
+    ],
+)
+def test_every_mistake_is_one_line_and_exit_2(capsys, argv, words):
+    _fails(capsys, argv, *words)
+
+
+@pytest.mark.parametrize("command", ["contact", "frequencies", "harmonics", "reproduce"])
+def test_bad_tire_files_are_one_line(capsys, tmp_path, command):
+    extra = ["--runout-mm", "0.1", "--method", "fast"] if command == "harmonics" else []
+    extra += ["--out", str(tmp_path / "out")] if command == "reproduce" else []
+    _fails(capsys, [command, "--tire", str(tmp_path / "none.toml"), *extra], "none.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tire\nb = ")
+    _fails(capsys, [command, "--tire", str(bad), *extra], "bad.toml")
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    _fails(capsys, [command, "--tire", str(empty), *extra], "tire")
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00[tire]")
+    _fails(capsys, [command, "--tire", str(binary), *extra])
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text("[tire]\nb = 'wide'\n")
+    _fails(capsys, [command, "--tire", str(wrong), *extra])
+    tir = tmp_path / "empty.tir"
+    tir.write_text("")
+    _fails(capsys, [command, "--tire", str(tir), *extra])
+    _fails(capsys, [command, "--tire", str(tmp_path), *extra])
+    assert not (tmp_path / "out").exists()
+
+
+def test_reproduce_with_a_failing_speed_writes_nothing(capsys, tmp_path):
+    out = tmp_path / "results"
+    _fails(capsys, ["reproduce", "--out", str(out), "--quiet", "--speeds", "0,10"], "--speeds")
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_tire_option_takes_toml_and_tir_alike(capsys, tmp_path, tire):
+    toml = tmp_path / "t.toml"
+    toml.write_text(tire.replace(EI=3.0).to_toml())
+    assert main(["frequencies", "--tire", str(toml), "--n-max", "3"]) == 0
+    out = capsys.readouterr().out
+    f = tr.natural_frequencies(tire.replace(EI=3.0), n_max=3)
+    assert f"{f.f_rot_fwd[3]:.6f}" in out
+    tir = Path(__file__).parent / "data" / "small_rigid_ring.tir"
+    assert main(["contact", "--tire", str(tir)]) == 0
+    out = capsys.readouterr().out
+    c = tr.solve_contact(tr.Tire.from_tir(tir), 4000.0)
+    assert f"{c.deflection:.6g} m" in out
+
+
+def test_frequencies_stay_positive_up_to_the_refusal(capsys, tire):
+    for v in ("0", "120", "300"):
+        assert main(["frequencies", "--speed-kmh", v]) == 0
+        out = capsys.readouterr().out
+        assert "-" not in out.split("\n", 2)[2], out  # no negative frequency printed
+    # 400 km/h passes the speed bound but is past this tire's n = 1 critical speed
+    _fails(capsys, ["frequencies", "--speed-kmh", "400"], "critical speed")
+
+
+def test_contact_prints_values_with_units(capsys, tire):
+    assert main(["contact", "--load", "3000", "--speed-kmh", "50"]) == 0
+    out = capsys.readouterr().out
+    c = tr.solve_contact(tire, 3000.0, speed_kmh=50.0)
+    assert f"Fz (load) = {c.fz:.6g} N" in out
+    assert f"deflection = {c.deflection:.6g} m" in out
+    assert f"omega = {c.omega:.6g} rad/s" in out and "speed = " not in out
+
+
+def test_every_option_has_help_with_its_default():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        for action in p._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help, (name, action.dest)
+            assert "default" in action.help or action.required or not action.option_strings, (
+                name,
+                action.dest,
+                action.help,
+            )
+
+
+def test_harmonics_fast_matches_the_api_and_writes_csv(capsys, tmp_path, tire):
+    csv = tmp_path / "h.csv"
+    argv = ["harmonics", "--method", "fast", "--speeds", "40,100", "--orders", "3", "--quiet"]
+    argv += ["--runout-mm", "0.2", "--runout-angle-deg", "30", "--unbalance-kg", "0.015"]
+    argv += ["--unbalance-angle-deg", "90", "--counterbalance", "--csv", str(csv)]
+    assert main(argv) == 0
+    table = pd.read_csv(csv)
+    assert len(table) == 2 * 3 * 3 and set(table.signal) == {"fz", "fx", "my"}
+    for v in (40.0, 100.0):
+        ref = tr.steady_harmonics(
+            tire,
+            v,
+            runout=tr.Runout.harmonic(0.2e-3, math.radians(30)),
+            unbalance=tr.Unbalance(0.015, math.pi / 2),
+            counterbalance=True,
+        )
+        for s in ("fz", "fx"):
+            h = ref.harmonics(s)
+            got = table[(table.speed_kmh == v) & (table.signal == s)].set_index("order")
+            np.testing.assert_allclose(got.peak_to_peak[1], h.peak_to_peak[0], rtol=1e-9)
+            np.testing.assert_allclose(got.phase_deg[1], math.degrees(h.phase[0]), atol=1e-7)
+    assert (table.phase_deg >= 0).all() and (table.phase_deg < 360).all()
+
+
+def test_harmonics_case_file_equals_options(capsys, tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text(
+        "mounting_angle_deg = 45\n"
+        "[unbalance]\nmass_g = 15\nangle_deg = 90\n"
+        "[[runout]]\norder = 1\namplitude_mm = 0.2\nangle_deg = 30\n"
+        "[[runout]]\norder = 2\namplitude_m = 0.05e-3\nangle_deg = 10\n"
+        "[[rim_runout]]\norder = 1\namplitude_mm = 0.1\nangle_deg = 0\n"
+    )
+    base = ["harmonics", "--method", "fast", "--speeds", "80", "--quiet", "--orders", "2"]
+    assert main([*base, "--case", str(case), "--csv", str(tmp_path / "a.csv")]) == 0
+    capsys.readouterr()
+    a = pd.read_csv(tmp_path / "a.csv")
+    ref = tr.steady_harmonics(
+        tr.Tire.paper_205_55r16(),
+        80.0,
+        unbalance=tr.Unbalance(0.015, angle_deg=90),
+        runout=tr.Runout.harmonics([(1, 0.2e-3, math.radians(30)), (2, 0.05e-3, math.radians(10))]),
+        rim_runout=tr.Runout.harmonic(0.1e-3),
+        mounting_angle=math.pi / 4,
+    )
+    got = a[a.signal == "fz"].set_index("order").peak_to_peak
+    np.testing.assert_allclose(got, ref.harmonics("fz").peak_to_peak[:2], rtol=1e-9)
+    bad = tmp_path / "bad.toml"
+    for text, word in (
+        ("[unbalance]\nmass_kg = 0.01\nangel_deg = 3\n", "angel_deg"),
+        ("[[runout]]\norder = 1\n", "amplitude"),
+        ("[[runout]]\norder = 1\namplitude = 0.5\n", "mm"),
+        ("runout = 3\n", "runout"),
+        ("speed = 3\n", "speed"),
+        ("[unbalance]\nmass_kg = 0.01\nangle = 90\n", "deg"),
+        ("[[runout]\n", "TOML"),
+    ):
+        bad.write_text(text)
+        _fails(capsys, [*base, "--case", str(bad)], word)
+
+
+def test_harmonics_csv_into_a_missing_folder_fails_before_work(capsys, tmp_path):
+    target = tmp_path / "no" / "h.csv"
+    _fails(capsys, ["harmonics", "--runout-mm", "0.2", "--csv", str(target)], "folder")
+    assert not target.parent.exists()
+
+
+def test_harmonics_time_stepping(capsys, tmp_path, tire):
+    csv = tmp_path / "t.csv"
+    argv = ["harmonics", "--speeds", "60", "--runout-mm", "0.2", "--quiet", "--orders", "1"]
+    assert main([*argv, "--csv", str(csv)]) == 0
+    t = pd.read_csv(csv)
+    fast = tr.steady_harmonics(tire, 60.0, runout=tr.Runout.harmonic(0.2e-3))
+    fz = float(t[t.signal == "fz"].peak_to_peak.iloc[0])
+    assert fz == pytest.approx(fast.harmonics("fz").peak_to_peak[0], rel=0.02)

@@ -173,12 +173,14 @@ def test_stiffness_variation_order_two_gives_h2(tire):
 
 
 def test_speed_sweep_rows_and_failed_case_is_kept(tire):
-    bad = tr.Case(stiffness_variation=tr.StiffnessVariation.harmonic(1.5))
+    with pytest.raises(tr.ParameterError, match="stiffness_variation"):
+        tr.StiffnessVariation.harmonic(1.5)  # 1 + e(theta) < 0 somewhere
+    bad = tr.Case(runout=tr.Runout.harmonic(0.02))  # 20 mm: more than h0 = 12.5 mm
     good = tr.Case(unbalance=tr.Unbalance(0.015))
     df = tr.speed_sweep(tire, [60.0, 120.0], cases={"good": good, "bad": bad}, progress=False)
     assert len(df) == 4
     assert df[df.case == "good"].ok.all() and not df[df.case == "bad"].ok.any()
-    assert df[df.case == "bad"].error.str.contains("stiffness_variation").all()
+    assert df[df.case == "bad"].error.str.contains("runout.amplitude").all()
     g = df[df.case == "good"].set_index("speed_kmh")
     assert g.fz_h1_pp[120.0] > g.fz_h1_pp[60.0]
 

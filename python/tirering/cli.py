@@ -1,124 +1,791 @@
 """The ``tirering`` command-line tool.
 
-``tirering reproduce --out DIR`` runs the main job: the paper's results as figures
-(PNG) and tables (CSV) in DIR, with ``summary.csv`` holding the headline numbers.
-``tirering frequencies`` and ``tirering contact`` print single results.
+``tirering reproduce --out DIR`` runs the paper's results as figures (PNG) and tables
+(CSV) into DIR; ``tirering harmonics`` prints one tire's spindle-force harmonics;
+``tirering frequencies`` and ``tirering contact`` print single results;
+``tirering montecarlo`` runs a study. Every mistake is answered by one line
+``tirering: error: ...`` on stderr and exit status 2, with nothing written.
+
+Adding a sub-command: write ``def name(args) -> None`` decorated with
+``@command("name", "help", *options)`` where each option is an ``add_*`` helper below
+(or a function taking the sub-parser); raise :class:`CliError` for a mistake.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import shutil
 import sys
-from collections.abc import Sequence
+import tempfile
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn
 
+import pandas as pd
+
+from . import units
 from .contact import solve_contact
 from .errors import ConvergenceError, ParameterError
 from .modal import natural_frequencies
-from .paper import reproduce
+from .nonuniformity import Runout, StiffnessVariation, Unbalance
+from .rolling import METHODS, SIGNALS, Case, speed_sweep
 from .tire import Tire
 
+PROG = "tirering"
+DEFAULT_LOAD = 4000.0
 
-def _load_tire(path: str | None) -> Tire:
-    return Tire.from_toml(Path(path)) if path else Tire.paper_205_55r16()
+
+class CliError(Exception):
+    """A user mistake: printed as one ``tirering: error: ...`` line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage mistake as a CliError (one line) instead of
+    printing the usage and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        name = self.prog.removeprefix(PROG).strip()
+        raise CliError(f"{name}: {message}" if name else message)
+
+
+Option = Callable[[argparse.ArgumentParser], None]
+
+
+@dataclass(frozen=True)
+class _Command:
+    help: str
+    options: tuple[Option, ...]
+    run: Callable[[argparse.Namespace], None]
+
+
+COMMANDS: dict[str, _Command] = {}
+
+
+def command(name: str, help: str, *options: Option) -> Callable[..., Any]:
+    """Register ``run(args)`` as sub-command ``name`` with its option helpers."""
+
+    def register(run: Callable[[argparse.Namespace], None]) -> Callable[[argparse.Namespace], None]:
+        COMMANDS[name] = _Command(help, options, run)
+        return run
+
+    return register
+
+
+# ---------------------------------------------------------------- shared options and values
+
+
+def add_tire(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--tire",
+        metavar="FILE",
+        help="tire file: TOML with a [tire] table, or an MF-Tyre/MF-Swift .tir"
+        " (default: the paper's 205/55R16)",
+    )
+
+
+def add_load(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--load",
+        type=_real("--load", "N", low=0.0),
+        default=DEFAULT_LOAD,
+        help=f"vertical load on the fixed spindle, N (default: {DEFAULT_LOAD:g})",
+    )
+
+
+def add_quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="no progress bars (default: shown)")
+
+
+def add_speeds(default: tuple[float, ...] | None, shown: str) -> Option:
+    """``--speeds`` (km/h); ``default`` None lets the command choose (``shown`` in help)."""
+
+    def add(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--speeds",
+            type=_speeds,
+            default=default,
+            metavar="V1,V2,...",
+            help=f"comma-separated speeds, km/h, each 0 < v <= {units.SPEED_KMH_MAX:g}"
+            f" (default: {shown})",
+        )
+
+    return add
+
+
+def _real(
+    flag: str,
+    unit: str,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_inclusive: bool = False,
+) -> Callable[[str], float]:
+    """An argparse type: a finite number in [low, high] (low exclusive unless said)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise CliError(f"{flag}: not a number: {text!r}") from None
+        bad_low = low is not None and (v < low if low_inclusive else v <= low)
+        bad_high = high is not None and v > high
+        if not math.isfinite(v) or bad_low or bad_high:
+            lo = "" if low is None else f"{'>=' if low_inclusive else '>'} {low:g}"
+            hi = "" if high is None else f"<= {high:g}"
+            rng = " and ".join(x for x in (lo, hi) if x) or "finite"
+            raise CliError(f"{flag}: {text} is out of range: allowed {rng} {unit}".rstrip())
+        return v
+
+    return parse
+
+
+def _int(flag: str, low: int, high: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise CliError(f"{flag}: not an integer: {text!r}") from None
+        if not low <= v <= high:
+            raise CliError(f"{flag}: {v} is out of range: allowed {low}..{high}")
+        return v
+
+    return parse
+
+
+def _speed_kmh(flag: str, allow_zero: bool) -> Callable[[str], float]:
+    return _real(flag, "km/h", 0.0, units.SPEED_KMH_MAX, low_inclusive=allow_zero)
+
+
+def _speeds(text: str) -> tuple[float, ...]:
+    parse = _speed_kmh("--speeds", allow_zero=False)
+    items = [t.strip() for t in text.split(",")]
+    if not items or any(not t for t in items):
+        raise CliError(f"--speeds: not a comma-separated list of speeds in km/h: {text!r}")
+    return tuple(parse(t) for t in items)
+
+
+def load_tire(path: str | None) -> Tire:
+    """The tire of ``--tire``: TOML or ``.tir`` (:meth:`Tire.from_file`; default: the
+    paper's tire)."""
+    if path is None:
+        return Tire.paper_205_55r16()
+    p = Path(path)
+    if not p.is_file():
+        raise CliError(f"--tire: no such file: {path}")
+    try:
+        return Tire.from_file(p)
+    except ParameterError as e:
+        if getattr(e, "parameter", None) == "path":
+            raise CliError(f"--tire: {path}: not a .toml or .tir tire file") from None
+        raise
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError) as e:
+        raise CliError(f"--tire: cannot read {path}: {e}") from None
+
+
+def read_toml(flag: str, path: str) -> dict[str, Any]:
+    """A TOML file as a dict; a missing, unreadable or invalid file is a CliError."""
+    p = Path(path)
+    if not p.is_file():
+        raise CliError(f"{flag}: no such file: {path}")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise CliError(f"{flag}: {path} is not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CliError(f"{flag}: cannot read {path}: {e}") from None
+
+
+def _writable(flag: str, path: str) -> Path:
+    """An output path whose folder exists (checked before any work)."""
+    p = Path(path)
+    if p.is_dir():
+        raise CliError(f"{flag}: {path} is a folder, not a file")
+    if not p.parent.is_dir():
+        raise CliError(f"{flag}: folder does not exist: {p.parent}")
+    return p
+
+
+def _print_table(df: pd.DataFrame) -> None:
+    print(df.to_string(index=False))
+
+
+# ---------------------------------------------------------------- sub-commands
+
+
+def _reproduce_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--out",
+        default="paper-results",
+        metavar="DIR",
+        help="output folder, created or replaced file by file (default: paper-results)",
+    )
+
+
+@command(
+    "reproduce",
+    "reproduce the paper's results (figures, tables) into a folder",
+    _reproduce_options,
+    add_tire,
+    add_speeds(None, "10,20,...,200"),
+    add_quiet,
+)
+def reproduce(args: argparse.Namespace) -> None:
+    from .paper import SPEEDS
+    from .paper import reproduce as run
+
+    tire = load_tire(args.tire)
+    speeds = SPEEDS if args.speeds is None else args.speeds
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out: {out} exists and is not a folder")
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise CliError(f"--out: folder does not exist: {parent}")
+    with tempfile.TemporaryDirectory(dir=parent, prefix=f".{out.name}-") as tmp:
+        df = run(Path(tmp), tire, quiet=args.quiet, speeds=tuple(speeds))
+        failed = df.loc[df.quantity == "failed_runs", "value"]
+        if len(failed) and float(failed.iloc[0]) > 0:
+            sweep = pd.read_csv(Path(tmp) / "speed_sweep.csv")
+            bad = sweep[~sweep.ok]
+            first = bad.iloc[0]
+            raise CliError(
+                f"{int(failed.iloc[0])} runs failed (first: {first.case} at"
+                f" {first.speed_kmh:g} km/h: {first.error}); nothing written"
+            )
+        out.mkdir(exist_ok=True)
+        for f in Path(tmp).iterdir():
+            shutil.move(str(f), out / f.name)
+    _print_table(df)
+    print(f"wrote figures and tables to {out.resolve()}")
+
+
+def _frequencies_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--n-max",
+        type=_int("--n-max", 0, 2000),
+        default=6,
+        help="highest mode number listed, 0..2000 (default: 6)",
+    )
+    p.add_argument(
+        "--speed-kmh",
+        type=_speed_kmh("--speed-kmh", allow_zero=True),
+        default=0.0,
+        help=f"rolling speed, km/h, 0..{units.SPEED_KMH_MAX:g}; spin omega = V/(R + h0)"
+        " (default: 0)",
+    )
+
+
+@command(
+    "frequencies",
+    "print the ring's free-wave frequencies (Hz) per mode",
+    _frequencies_options,
+    add_tire,
+)
+def frequencies(args: argparse.Namespace) -> None:
+    tire = load_tire(args.tire)
+    omega = args.speed_kmh * units.KMH / tire.free_radius
+    f = natural_frequencies(tire, n_max=args.n_max, omega=omega)
+    cols = [c for c in f.columns if c != "n"]
+    low = f[cols].min(axis=1)
+    if (low < 0).any():
+        n = int(f.n[low < 0].iloc[0])
+        raise CliError(
+            f"--speed-kmh: {args.speed_kmh:g} km/h is above the critical speed of mode n = {n}"
+            " (a wave stands still there and its frequency changes sign): give a lower speed"
+        )
+    print(
+        f"free-wave frequencies (Hz) of {tire.name} at {args.speed_kmh:g} km/h"
+        f" (omega = {omega:.4g} rad/s)"
+    )
+    _print_table(f.rename(columns={c: f"{c} (Hz)" for c in cols}))
+
+
+def _contact_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--speed-kmh",
+        type=_speed_kmh("--speed-kmh", allow_zero=True),
+        default=0.0,
+        help=f"rolling speed, km/h, 0..{units.SPEED_KMH_MAX:g}; 0 is at rest (default: 0)",
+    )
+
+
+#: (attribute of ContactResult, label, unit) printed by ``tirering contact``.
+CONTACT_LINES = (
+    ("fz", "Fz (load)", "N"),
+    ("fx", "Fx", "N"),
+    ("my", "My", "N m"),
+    ("deflection", "deflection", "m"),
+    ("loaded_radius", "loaded radius", "m"),
+    ("effective_radius", "effective radius", "m"),
+    ("contact_length", "contact length", "m"),
+    ("omega", "omega", "rad/s"),
+    ("iterations", "Newton iterations", ""),
+    ("residual", "residual max|dU|", "m"),
+)
+
+
+@command(
+    "contact",
+    "solve one standalone-ring contact on a flat road and print its resultants",
+    add_load,
+    _contact_options,
+    add_tire,
+)
+def contact(args: argparse.Namespace) -> None:
+    tire = load_tire(args.tire)
+    c = solve_contact(tire, args.load, speed_kmh=args.speed_kmh or None)
+    print(f"contact of {tire.name}, {args.load:g} N at {args.speed_kmh:g} km/h (ISO 8855 axes)")
+    for attr, label, unit in CONTACT_LINES:
+        value = getattr(c, attr)
+        text = f"{value}" if isinstance(value, int) else f"{value:.6g}"
+        print(f"{label:>20} = {text} {unit}".rstrip())
+
+
+def _harmonics_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="time",
+        help="time: time stepping (simulate); fast: the linearised model (default: time)",
+    )
+    p.add_argument(
+        "--case",
+        metavar="FILE",
+        help="TOML case file of non-uniformities (tables [unbalance], [[runout]],"
+        " [[rim_runout]], [[stiffness_variation]], key mounting_angle_deg); not together with"
+        " the non-uniformity options below (default: none)",
+    )
+    g = p.add_argument_group("non-uniformities (default: none)")
+    g.add_argument(
+        "--unbalance-kg",
+        type=_real("--unbalance-kg", "kg", 0.0, 1.0, low_inclusive=True),
+        help="unbalance mass on the tread, kg, 0..1, e.g. 0.015 (default: none)",
+    )
+    g.add_argument(
+        "--unbalance-angle-deg",
+        type=_real("--unbalance-angle-deg", "deg"),
+        default=0.0,
+        help="material angle of the unbalance, deg (default: 0)",
+    )
+    g.add_argument(
+        "--counterbalance",
+        action="store_true",
+        help="add the rim counterweight opposite the unbalance (default: off)",
+    )
+    for key, what in (("runout", "tread"), ("rim-runout", "rim")):
+        g.add_argument(
+            f"--{key}-mm",
+            type=_real(f"--{key}-mm", "mm", 0.0, low_inclusive=True),
+            help=f"{what} run-out amplitude, mm, a cosine of one order (default: none)",
+        )
+        g.add_argument(
+            f"--{key}-angle-deg",
+            type=_real(f"--{key}-angle-deg", "deg"),
+            default=0.0,
+            help=f"material angle of the {what} run-out high point, deg (default: 0)",
+        )
+        g.add_argument(
+            f"--{key}-order",
+            type=_int(f"--{key}-order", 1, 50),
+            default=1,
+            help=f"order of the {what} run-out, 1..50 (default: 1)",
+        )
+    g.add_argument(
+        "--mounting-angle-deg",
+        type=_real("--mounting-angle-deg", "deg"),
+        default=0.0,
+        help="rim angle at tire angle 0, deg (default: 0)",
+    )
+    g.add_argument(
+        "--stiffness-variation",
+        type=_real("--stiffness-variation", "", 0.0, 1.0, low_inclusive=True),
+        help="tread radial stiffness variation amplitude, a fraction: 0.05 = 5 %% (default: none)",
+    )
+    g.add_argument(
+        "--stiffness-angle-deg",
+        type=_real("--stiffness-angle-deg", "deg"),
+        default=0.0,
+        help="material angle of the stiffest point, deg (default: 0)",
+    )
+    g.add_argument(
+        "--stiffness-order",
+        type=_int("--stiffness-order", 1, 50),
+        default=1,
+        help="order of the stiffness variation, 1..50 (default: 1)",
+    )
+    p.add_argument(
+        "--orders",
+        type=_int("--orders", 1, 50),
+        default=5,
+        help="harmonic orders reported, 1..N, 1..50 (default: 5)",
+    )
+    p.add_argument(
+        "--csv", metavar="FILE", help="also write the table to this CSV file (default: print only)"
+    )
+
+
+#: Options that describe non-uniformities (exclusive with --case).
+_CASE_OPTIONS = (
+    "unbalance_kg",
+    "runout_mm",
+    "rim_runout_mm",
+    "stiffness_variation",
+)
+
+
+@command(
+    "harmonics",
+    "print one tire's spindle-force harmonics (Fz, Fx, My: peak-to-peak and phase per order)",
+    add_tire,
+    add_load,
+    add_speeds((60.0,), "60"),
+    _harmonics_options,
+    add_quiet,
+)
+def harmonics(args: argparse.Namespace) -> None:
+    csv = _writable("--csv", args.csv) if args.csv else None
+    tire = load_tire(args.tire)
+    if args.case is not None:
+        given = [o for o in _CASE_OPTIONS if getattr(args, o) is not None]
+        if given or args.counterbalance:
+            flag = "--" + (given[0] if given else "counterbalance").replace("_", "-")
+            raise CliError(f"{flag}: not together with --case (put it in the case file)")
+        case = case_from_toml(args.case)
+    else:
+        case = _case_from_options(args)
+    if case == Case():
+        raise CliError(
+            "no non-uniformity given: use --case or e.g. --runout-mm 0.2 or --unbalance-kg 0.015"
+        )
+    case.check(tire, args.load)  # a mistake fails before any progress is shown
+    df = speed_sweep(
+        tire,
+        args.speeds,
+        args.load,
+        cases={"": case},
+        method=args.method,
+        n_harmonics=max(args.orders, 1),
+        progress=not args.quiet,
+    )
+    if not df.ok.all():
+        bad = df[~df.ok].iloc[0]
+        raise CliError(f"the run at {bad.speed_kmh:g} km/h failed: {bad.error}")
+    table = harmonics_table(df, args.orders)
+    print(
+        f"spindle-force harmonics of {tire.name}, {args.load:g} N, method {args.method};"
+        " peak-to-peak = 2 x amplitude, phase: F = mean + sum A_k cos(k psi - p_k)"
+    )
+    _print_table(table)
+    if csv is not None:
+        table.to_csv(csv, index=False)
+        print(f"wrote {len(table)} rows to {csv.resolve()}")
+
+
+def harmonics_table(sweep: pd.DataFrame, orders: int) -> pd.DataFrame:
+    """Long table from a :func:`speed_sweep` frame: one row per speed, signal and order
+    with peak-to-peak (N or N m), phase (deg) and the signal's mean and overall
+    peak-to-peak."""
+    rows = []
+    for _, r in sweep.iterrows():
+        for s in SIGNALS:
+            unit = "N m" if s == "my" else "N"
+            for k in range(1, orders + 1):
+                rows.append(
+                    {
+                        "speed_kmh": r.speed_kmh,
+                        "signal": s,
+                        "unit": unit,
+                        "order": k,
+                        "peak_to_peak": r[f"{s}_h{k}_pp"],
+                        "phase_deg": _phase_deg(r, s, k),
+                        "mean": r[f"{s}_mean"],
+                        "overall_peak_to_peak": r[f"{s}_pp"],
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def _phase_deg(row: Any, signal: str, k: int) -> float:
+    """Phase of harmonic k in deg, [0, 360); 0 for a harmonic that is numerically zero
+    (its phase is meaningless)."""
+    scale = abs(row[f"{signal}_mean"]) + row[f"{signal}_pp"]
+    if row[f"{signal}_h{k}_pp"] <= 1e-9 * scale:
+        return 0.0
+    return math.degrees(row[f"{signal}_h{k}_phase"]) % 360.0
+
+
+def _case_from_options(args: argparse.Namespace) -> Case:
+    unbalance = (
+        Unbalance(args.unbalance_kg, angle_deg=args.unbalance_angle_deg)
+        if args.unbalance_kg is not None
+        else None
+    )
+    if args.counterbalance and unbalance is None:
+        raise CliError("--counterbalance: needs --unbalance-kg")
+
+    def runout(key: str) -> Runout | None:
+        mm = getattr(args, f"{key}_mm")
+        if mm is None:
+            return None
+        return Runout.harmonic(
+            mm * 1e-3,
+            order=getattr(args, f"{key}_order"),
+            angle_deg=getattr(args, f"{key}_angle_deg"),
+        )
+
+    sv = (
+        StiffnessVariation.harmonic(
+            args.stiffness_variation,
+            order=args.stiffness_order,
+            angle_deg=args.stiffness_angle_deg,
+        )
+        if args.stiffness_variation is not None
+        else None
+    )
+    return Case(
+        unbalance=unbalance,
+        counterbalance=args.counterbalance,
+        runout=runout("runout"),
+        stiffness_variation=sv,
+        rim_runout=runout("rim_runout"),
+        mounting_angle_deg=args.mounting_angle_deg,
+    )
+
+
+#: Keys of a harmonics term in a case file with their factor to SI.
+_TERM_KEYS = {
+    "order": None,
+    "amplitude": 1.0,
+    "amplitude_m": 1.0,
+    "amplitude_mm": 1e-3,
+    "amplitude_pct": 1e-2,
+    "angle": None,
+    "angle_deg": None,
+}
+
+
+def case_from_toml(path: str) -> Case:
+    """A :class:`Case` from a TOML case file::
+
+        mounting_angle_deg = 0            # or mounting_angle (rad)
+        [unbalance]
+        mass_kg = 0.015                   # or mass_g
+        angle_deg = 90                    # or angle (rad)
+        counterbalance = false
+        [[runout]]                        # tread run-out terms; likewise [[rim_runout]]
+        order = 1
+        amplitude_mm = 0.2                # or amplitude_m / amplitude (m)
+        angle_deg = 0
+        [[stiffness_variation]]
+        order = 1
+        amplitude = 0.02                  # fraction (or amplitude_pct)
+
+    A run-out may instead be ``runout = {csv = "trace.csv"}`` (angle_deg,runout_mm ...
+    relative to the case file; ``time_ordered = true`` for a trace in time order)."""
+    data = read_toml("--case", path)
+    base = Path(path).parent
+    known = {
+        "mounting_angle",
+        "mounting_angle_deg",
+        "unbalance",
+        "runout",
+        "rim_runout",
+        "stiffness_variation",
+    }
+    for key in data:
+        if key not in known:
+            raise CliError(f"--case: unknown key {key!r} in {path}: allowed {sorted(known)}")
+    unbalance = None
+    counterbalance = False
+    if "unbalance" in data:
+        u = data["unbalance"]
+        if not isinstance(u, dict):
+            raise CliError("--case: [unbalance] must be a table with mass_kg, angle_deg")
+        allowed = {"mass_kg", "mass_g", "mass", "angle", "angle_deg", "counterbalance", "radius"}
+        for key in u:
+            if key not in allowed:
+                raise CliError(f"--case: unknown key unbalance.{key}: allowed {sorted(allowed)}")
+        masses = [k for k in ("mass_kg", "mass_g", "mass") if k in u]
+        if len(masses) != 1:
+            raise CliError("--case: [unbalance] needs exactly one of mass_kg, mass_g")
+        mass = u[masses[0]]
+        if masses[0] == "mass_g":
+            mass = _number("unbalance.mass_g", mass) * 1e-3
+        counterbalance = u.get("counterbalance", False)
+        if not isinstance(counterbalance, bool):
+            raise CliError("--case: unbalance.counterbalance must be true or false")
+        unbalance = Unbalance(
+            mass, u.get("angle", 0.0), u.get("radius"), angle_deg=u.get("angle_deg")
+        )
+    return Case(
+        unbalance=unbalance,
+        counterbalance=counterbalance,
+        runout=_series(Runout, "runout", data.get("runout"), base),
+        stiffness_variation=_series(
+            StiffnessVariation, "stiffness_variation", data.get("stiffness_variation"), base
+        ),
+        rim_runout=_series(Runout, "rim_runout", data.get("rim_runout"), base),
+        mounting_angle=data.get("mounting_angle", 0.0),
+        mounting_angle_deg=data.get("mounting_angle_deg"),
+    )
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise CliError(f"--case: {name} must be a number, not {value!r}")
+    return float(value)
+
+
+def _series(cls: Any, name: str, spec: Any, base: Path) -> Any:
+    if spec is None:
+        return None
+    if isinstance(spec, dict):
+        extra = set(spec) - {"csv", "time_ordered"}
+        if "csv" not in spec or extra:
+            raise CliError(f"--case: {name} as a table takes csv (and time_ordered)")
+        csv = Path(str(spec["csv"]))
+        csv = csv if csv.is_absolute() else base / csv
+        if not csv.is_file():
+            raise CliError(f"--case: {name}.csv: no such file: {csv}")
+        return cls.from_csv(csv, time_ordered=bool(spec.get("time_ordered", False)))
+    if not isinstance(spec, list) or not spec:
+        raise CliError(f"--case: {name} must be a list of [[{name}]] terms or {{csv = ...}}")
+    out = None
+    for i, term in enumerate(spec):
+        where = f"{name}[{i}]"
+        if not isinstance(term, dict):
+            raise CliError(f"--case: {where} must be a table with order, amplitude, angle_deg")
+        for key in term:
+            if key not in _TERM_KEYS:
+                raise CliError(f"--case: unknown key {where}.{key}: allowed {sorted(_TERM_KEYS)}")
+        amps = [k for k in term if k.startswith("amplitude")]
+        if len(amps) != 1:
+            raise CliError(f"--case: {where} needs exactly one amplitude key")
+        factor = _TERM_KEYS[amps[0]]
+        assert factor is not None
+        h = cls.harmonic(
+            _number(f"{where}.{amps[0]}", term[amps[0]]) * factor,
+            term.get("angle", 0.0),
+            term.get("order", 1),
+            angle_deg=term.get("angle_deg"),
+        )
+        out = h if out is None else out + h
+    return out
+
+
+def _montecarlo_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("study", help="study TOML file (required)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="output .parquet (resumes from <out>.parts); required",
+    )
+    p.add_argument(
+        "--n", type=_int("--n", 1, 10**9), default=10_000, help="number of samples (default: 10000)"
+    )
+    p.add_argument(
+        "--seed", type=_int("--seed", 0, 2**63 - 1), default=0, help="random seed (default: 0)"
+    )
+    p.add_argument(
+        "--chunk-size",
+        type=_int("--chunk-size", 1, 10**7),
+        default=10_000,
+        help="samples per chunk written (default: 10000)",
+    )
+    p.add_argument(
+        "--threads",
+        type=_int("--threads", 1, 4096),
+        default=None,
+        help="worker threads (default: all cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask.distributed scheduler address (default: run locally)",
+    )
+
+
+@command(
+    "montecarlo",
+    "run a Monte-Carlo study (TOML) into Parquet",
+    _montecarlo_options,
+    add_quiet,
+)
+def montecarlo(args: argparse.Namespace) -> None:
+    from . import montecarlo as mc
+
+    if not Path(args.study).is_file():
+        raise CliError(f"study: no such file: {args.study}")
+    out = _writable("--out", args.out)
+    study = mc.Study.from_toml(args.study)
+    df = mc.run(
+        study,
+        args.n,
+        args.seed,
+        chunk_size=args.chunk_size,
+        out=str(out),
+        threads=args.threads,
+        progress=not args.quiet,
+        backend="dask" if args.scheduler else "local",
+        client=args.scheduler,
+    )
+    columns = [
+        c
+        for c in study.output_columns()
+        if "h1" in c or c.endswith("s_pp") or c in ("fz_pp", "fx_pp")
+    ]
+    print("percentiles (N):")
+    _print_table(mc.percentiles(df, columns, q=(0.5, 0.9, 0.99)))
+    stem = out.with_suffix("")
+    if study.limits:
+        ex = mc.exceedance(df, study.limits)
+        _print_table(ex)
+        ex.to_csv(f"{stem}_exceedance.csv", index=False)
+        fig = mc.exceedance_plot(ex)
+        fig.savefig(f"{stem}_exceedance.png", dpi=120)
+        first = next(iter(study.limits))
+        fig = mc.histogram(df, first, max(study.speeds_kmh), study.limits[first])
+        fig.savefig(f"{stem}_histogram.png", dpi=120)
+    print(f"wrote {len(df)} rows to {out.resolve()}")
+
+
+# ---------------------------------------------------------------- entry point
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered sub-command."""
+    parser = _Parser(prog=PROG, description=__doc__.split("\n\n")[0] if __doc__ else None)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.help)
+        for add in cmd.options:
+            add(p)
+    return parser
+
+
+def error_line(e: BaseException) -> str:
+    """The one line printed for a failure."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    if isinstance(e, ParameterError | ConvergenceError):
+        text = f"{type(e).__name__}: {text}"
+    return f"{PROG}: error: {text}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``tirering`` command."""
-    parser = argparse.ArgumentParser(prog="tirering", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("reproduce", help="reproduce the paper's results into a folder")
-    p.add_argument("--out", default="paper-results", help="output folder (default: paper-results)")
-    p.add_argument("--tire", help="tire TOML file (default: the paper's 205/55R16)")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
-    p.add_argument("--speeds", help="comma-separated speeds in km/h (default: 10,20,...,200)")
-    p = sub.add_parser("montecarlo", help="run a Monte-Carlo study (TOML) into Parquet")
-    p.add_argument("study", help="study TOML file")
-    p.add_argument("--out", required=True, help="output .parquet (resumes from <out>.parts)")
-    p.add_argument("--n", type=int, default=10_000, help="samples (default 10000)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--chunk-size", type=int, default=10_000)
-    p.add_argument("--threads", type=int, default=None)
-    p.add_argument("--scheduler", help="dask.distributed scheduler address (default: local)")
-    p.add_argument("--quiet", action="store_true")
-    p = sub.add_parser("frequencies", help="print ring wave frequencies (Hz)")
-    p.add_argument("--n-max", type=int, default=6)
-    p.add_argument("--speed-kmh", type=float, default=0.0)
-    p.add_argument("--tire")
-    p = sub.add_parser("contact", help="solve one contact and print its resultants")
-    p.add_argument("--load", type=float, default=4000.0, help="vertical load (N)")
-    p.add_argument("--speed-kmh", type=float, default=0.0)
-    p.add_argument("--tire")
-    args = parser.parse_args(argv)
+    """Entry point of the ``tirering`` command: 0 on success, 2 on any mistake."""
     try:
-        tire = _load_tire(getattr(args, "tire", None))
-        if args.command == "reproduce":
-            kw = {}
-            if args.speeds:
-                try:
-                    kw["speeds"] = tuple(float(v) for v in args.speeds.split(","))
-                except ValueError:
-                    parser.error(f"--speeds: not a comma-separated list of numbers: {args.speeds}")
-            df = reproduce(Path(args.out), tire, quiet=args.quiet, **kw)
-            print(df.to_string(index=False))
-            print(f"wrote figures and tables to {Path(args.out).resolve()}")
-        elif args.command == "montecarlo":
-            from . import montecarlo as mc
-
-            study = mc.Study.from_toml(args.study)
-            df = mc.run(
-                study,
-                args.n,
-                args.seed,
-                chunk_size=args.chunk_size,
-                out=args.out,
-                threads=args.threads,
-                progress=not args.quiet,
-                backend="dask" if args.scheduler else "local",
-                client=args.scheduler,
-            )
-            print(
-                mc.percentiles(
-                    df,
-                    [
-                        c
-                        for c in study.output_columns()
-                        if "h1" in c or c.endswith("s_pp") or c in ("fz_pp", "fx_pp")
-                    ],
-                    q=(0.5, 0.9, 0.99),
-                ).to_string(index=False)
-            )
-            stem = Path(args.out).with_suffix("")
-            if study.limits:
-                ex = mc.exceedance(df, study.limits)
-                print(ex.to_string(index=False))
-                ex.to_csv(f"{stem}_exceedance.csv", index=False)
-                fig = mc.exceedance_plot(ex)
-                fig.savefig(f"{stem}_exceedance.png", dpi=120)
-                first = next(iter(study.limits))
-                fig = mc.histogram(df, first, max(study.speeds_kmh), study.limits[first])
-                fig.savefig(f"{stem}_histogram.png", dpi=120)
-            print(f"wrote {len(df)} rows to {Path(args.out).resolve()}")
-        elif args.command == "frequencies":
-            omega = args.speed_kmh / 3.6 / tire.free_radius
-            print(natural_frequencies(tire, n_max=args.n_max, omega=omega).to_string(index=False))
-        elif args.command == "contact":
-            c = solve_contact(tire, args.load, speed_kmh=args.speed_kmh or None)
-            for k in (
-                "fz",
-                "fx",
-                "my",
-                "deflection",
-                "loaded_radius",
-                "effective_radius",
-                "contact_length",
-                "iterations",
-                "residual",
-            ):
-                print(f"{k:>17} = {getattr(c, k)}")
-    except (ParameterError, ConvergenceError) as e:
-        print(f"tirering: {type(e).__name__}: {e}", file=sys.stderr)
+        args = build_parser().parse_args(argv)
+        COMMANDS[args.command].run(args)
+    except (CliError, ParameterError, ConvergenceError, OSError) as e:
+        print(error_line(e), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: error: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -3,26 +3,31 @@ their harmonics, and speed sweeps."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+import functools
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import InitVar, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from . import _tirering
+from . import _tirering, units
 from .errors import ConvergenceError, ParameterError, parameter_error, require_int, require_real
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .tire import Tire
+from .units import KMH
 
-KMH = 1.0 / 3.6
 SIGNALS = ("fz", "fx", "my")
+#: Solvers of :func:`speed_sweep`: time stepping (:func:`simulate`) or the linearised
+#: frequency-domain model (:func:`steady_harmonics`).
+METHODS = ("time", "fast")
 
 
 @dataclass(frozen=True)
 class Case:
-    """One set of non-uniformities (all optional)."""
+    """One set of non-uniformities (all optional); ``mounting_angle`` (rad) or
+    ``mounting_angle_deg`` (deg) is the rim angle at tire material angle theta = 0."""
 
     unbalance: Unbalance | None = None
     counterbalance: bool = False
@@ -30,10 +35,58 @@ class Case:
     stiffness_variation: StiffnessVariation | None = None
     rim_runout: Runout | None = None
     mounting_angle: float = 0.0
+    mounting_angle_deg: InitVar[float | None] = None
+
+    def __post_init__(self, mounting_angle_deg: float | None) -> None:
+        for name, kind in (
+            ("unbalance", Unbalance),
+            ("runout", Runout),
+            ("stiffness_variation", StiffnessVariation),
+            ("rim_runout", Runout),
+        ):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise parameter_error(name, value, f"a tirering.{kind.__name__} or None")
+        if not isinstance(self.counterbalance, bool | np.bool_):
+            raise parameter_error("counterbalance", self.counterbalance, "True or False")
+        object.__setattr__(self, "counterbalance", bool(self.counterbalance))
+        if self.counterbalance and self.unbalance is None:
+            raise parameter_error("counterbalance", True, "False unless an unbalance is given")
+        given = (
+            self.mounting_angle
+            if mounting_angle_deg is None or self.mounting_angle != 0.0
+            else None
+        )
+        angle = units.angle("mounting_angle", given, mounting_angle_deg)
+        object.__setattr__(self, "mounting_angle", angle)
+
+    def check(self, tire: Tire, load: float) -> None:
+        """Refuse a run-out (tread or rim) whose deviation from the mean radius is not
+        below both the tread thickness h0 and the static deflection at ``load`` (SPEC §8)."""
+        for name, runout in (("runout", self.runout), ("rim_runout", self.rim_runout)):
+            if runout is None or len(runout.cos) <= 1:
+                continue
+            worst = max(
+                [runout.deviation()] + [runout.amplitude(k) for k in range(1, len(runout.cos))]
+            )
+            deflection = _static_deflection(tire, load)
+            if worst < tire.h0 and worst < deflection:
+                continue
+            limit = min(tire.h0, deflection)
+            hint = f"; {units.length_hint(worst)}" if worst * 1e-3 < limit else ""
+            raise parameter_error(
+                f"{name}.amplitude",
+                worst,
+                f"< {limit:.4g} m, below the tread thickness h0 = {tire.h0:.4g} m and the"
+                f" static deflection {deflection:.4g} m at {load:g} N{hint}",
+            )
 
     def to_core(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"counterbalance": bool(self.counterbalance)}
-        d["mounting_angle"] = require_real("mounting_angle", self.mounting_angle, "finite (rad)")
+        """The case as the dict the core reads."""
+        d: dict[str, Any] = {
+            "counterbalance": self.counterbalance,
+            "mounting_angle": self.mounting_angle,
+        }
         for key, series in (
             ("runout", self.runout),
             ("rim", self.rim_runout),
@@ -46,14 +99,19 @@ class Case:
             d["unbalance_mass"] = self.unbalance.mass
             d["unbalance_angle"] = self.unbalance.angle
             d["unbalance_radius"] = self.unbalance.radius
-        elif self.counterbalance:
-            raise parameter_error("counterbalance", True, "False unless an unbalance is given")
         return d
 
 
-class _Harmonics:
-    """Harmonic tables of spindle forces; needs ``_harm`` and ``_pp``."""
+@functools.lru_cache(maxsize=32)
+def _static_deflection(tire: Tire, load: float) -> float:
+    """Static deflection R + h0 - R_l of the coupled state at rest (for magnitude checks)."""
+    return static_state(tire, load, 0.0).deflection
 
+
+class _Harmonics:
+    """Harmonic tables of spindle forces; needs ``speed_kmh``, ``_harm`` and ``_pp``."""
+
+    speed_kmh: float
     _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
     _pp: Mapping[str, float]
 
@@ -61,9 +119,7 @@ class _Harmonics:
         """Harmonics of ``fz``, ``fx`` or ``my``: columns order, amplitude (A_k >= 0),
         phase (p_k in [0, 2 pi), F = mean + sum A_k cos(k psi - p_k)) and
         peak_to_peak (= 2 A_k, the uniformity convention)."""
-        if name not in SIGNALS:
-            raise parameter_error("name", name, f"one of {SIGNALS}")
-        _, amp, phase = self._harm[name]
+        _, amp, phase = self._harm[_signal(name)]
         return pd.DataFrame(
             {
                 "order": np.arange(1, len(amp) + 1),
@@ -75,14 +131,35 @@ class _Harmonics:
 
     def mean(self, name: str = "fz") -> float:
         """Mean of a signal over the analysed revolutions."""
-        return float(self._harm[name][0])
+        return float(self._harm[_signal(name)][0])
 
     def peak_to_peak(self, name: str = "fz") -> float:
         """Overall peak-to-peak (max - min) of a signal over the analysed revolutions."""
-        return float(self._pp[name])
+        return float(self._pp[_signal(name)])
+
+    def summary(self, n: int | None = None) -> dict[str, float]:
+        """Flat row: ``speed_kmh`` and, for each signal s, ``s_mean``, ``s_pp`` (overall
+        peak-to-peak), and for each order k = 1..n (default: every computed order)
+        ``s_h{k}_pp`` (peak-to-peak of harmonic k = 2 A_k) and ``s_h{k}_phase`` (p_k, rad)."""
+        row: dict[str, float] = {"speed_kmh": float(self.speed_kmh)}
+        for s in SIGNALS:
+            mean, amp, phase = self._harm[s]
+            row[f"{s}_mean"] = float(mean)
+            row[f"{s}_pp"] = float(self._pp[s])
+            top = len(amp) if n is None else min(require_int("n", n, "an integer >= 1"), len(amp))
+            for k in range(top):
+                row[f"{s}_h{k + 1}_pp"] = float(2.0 * amp[k])
+                row[f"{s}_h{k + 1}_phase"] = float(phase[k])
+        return row
 
 
-@dataclass(frozen=True)
+def _signal(name: Any) -> str:
+    if name not in SIGNALS:
+        raise parameter_error("name", name, f"one of {SIGNALS}")
+    return str(name)
+
+
+@dataclass(frozen=True, eq=False)
 class SimulationResult(_Harmonics):
     """Spindle forces of a steady rolling run, ISO 8855 axes: ``fz`` up (radial force),
     ``fx`` forward (tangential force), ``my`` about +Y (N m), over the analysed whole
@@ -99,18 +176,18 @@ class SimulationResult(_Harmonics):
     dt_max: float
     loaded_radius: float
     effective_radius: float
-    time: np.ndarray
-    fx: np.ndarray
-    fz: np.ndarray
-    my: np.ndarray
-    x_b: np.ndarray
-    z_b: np.ndarray
-    theta_b: np.ndarray
-    history_time: np.ndarray
-    history_fz: np.ndarray
-    history_fx: np.ndarray
-    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
-    _pp: Mapping[str, float]
+    time: np.ndarray = field(repr=False)
+    fx: np.ndarray = field(repr=False)
+    fz: np.ndarray = field(repr=False)
+    my: np.ndarray = field(repr=False)
+    x_b: np.ndarray = field(repr=False)
+    z_b: np.ndarray = field(repr=False)
+    theta_b: np.ndarray = field(repr=False)
+    history_time: np.ndarray = field(repr=False)
+    history_fz: np.ndarray = field(repr=False)
+    history_fx: np.ndarray = field(repr=False)
+    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]] = field(repr=False)
+    _pp: Mapping[str, float] = field(repr=False)
     iterations_per_step: float
     refreshes: int
     stepping_seconds: float
@@ -120,18 +197,10 @@ class SimulationResult(_Harmonics):
         """Wheel angle omega t (rad) of each sample."""
         return self.omega * self.time
 
-    def summary(self, n: int = 10) -> dict[str, float]:
-        """Flat row: for each signal s, ``s_mean``, ``s_pp`` (overall peak-to-peak),
-        ``s_h{k}_pp`` (peak-to-peak of harmonic k = 2 A_k) and ``s_h1_phase`` (rad)."""
-        row: dict[str, float] = {"speed_kmh": self.speed_kmh, "omega": self.omega}
-        for s in SIGNALS:
-            mean, amp, phase = self._harm[s]
-            row[f"{s}_mean"] = float(mean)
-            row[f"{s}_pp"] = float(self._pp[s])
-            for k in range(min(n, len(amp))):
-                row[f"{s}_h{k + 1}_pp"] = float(2.0 * amp[k])
-            row[f"{s}_h1_phase"] = float(phase[0])
-        return row
+    def summary(self, n: int | None = None) -> dict[str, float]:
+        """:meth:`_Harmonics.summary` with ``omega`` (rad/s) after ``speed_kmh``."""
+        row = super().summary(n)
+        return {"speed_kmh": row.pop("speed_kmh"), "omega": self.omega, **row}
 
 
 def _options(
@@ -145,30 +214,40 @@ def _options(
     window: float,
     node_spacing: float,
 ) -> dict[str, Any]:
+    """Time-stepping options as the core reads them; bounds beyond these are the core's."""
     for name, v in (
         ("revolutions", revolutions),
         ("max_revolutions", max_revolutions),
-        ("n_harmonics", n_harmonics),
         ("n_max", n_max),
     ):
         require_int(name, v, "a non-negative integer", lambda v: v >= 0)
-    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, int | float)):
-        raise parameter_error("dt", dt, "a positive number of seconds or None")
+    if dt is not None:
+        dt = require_real("dt", dt, "a positive number of seconds or None", lambda v: v > 0)
+    if not isinstance(contact, bool | np.bool_):
+        raise parameter_error("contact", contact, "True or False")
     return {
-        "dt": None if dt is None else float(dt),
-        "revolutions": revolutions,
-        "steady_tol": float(steady_tol),
-        "max_revolutions": max_revolutions,
-        "n_harmonics": n_harmonics,
+        "dt": dt,
+        "revolutions": int(revolutions),
+        "steady_tol": require_real("steady_tol", steady_tol, "finite and > 0", lambda v: v > 0),
+        "max_revolutions": int(max_revolutions),
+        "n_harmonics": _n_harmonics(n_harmonics),
         "with_contact": bool(contact),
-        "n_max": n_max,
-        "window": float(window),
-        "node_spacing": float(node_spacing),
+        "n_max": int(n_max),
+        "window": require_real("window", window, "0 < window <= pi/2 rad"),
+        "node_spacing": require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
     }
 
 
+def _n_harmonics(n: Any) -> int:
+    return require_int("n_harmonics", n, "an integer 1..50", lambda v: 1 <= v <= 50)
+
+
 def _speed(speed_kmh: Any) -> float:
-    return require_real("speed_kmh", speed_kmh, "finite and > 0 km/h", lambda v: v > 0)
+    return units.speed_kmh(speed_kmh)
+
+
+def _load(load: Any) -> float:
+    return require_real("load", load, "finite and > 0 N", lambda v: v > 0)
 
 
 def _harmonics_of(d: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
@@ -227,8 +306,9 @@ def simulate_cases(
 ) -> list[SimulationResult | Exception]:
     """Simulate several non-uniformity cases at one speed, sharing the coupled setup,
     in parallel in the core. A failed case is returned as its exception; the others
-    are kept."""
+    are kept. Input that is wrong for every case (tire, speed, load, options) raises."""
     speed = _speed(speed_kmh)
+    load = _load(load)
     opts = _options(
         dt,
         revolutions,
@@ -240,10 +320,32 @@ def simulate_cases(
         window,
         node_spacing,
     )
-    setup, out = _tirering.simulate_cases(
-        tire, float(load), speed * KMH, [c.to_core() for c in cases], **opts
-    )
-    return [_result(speed, setup, d) if d["ok"] else d["exception"] for d in out]
+    if isinstance(cases, Case | str) or not isinstance(cases, Sequence):
+        raise parameter_error("cases", cases, "a sequence of tirering.Case")
+    checked: list[Case | Exception] = []
+    for c in cases:
+        if not isinstance(c, Case):
+            raise parameter_error("cases", c, "a sequence of tirering.Case")
+        try:
+            c.check(tire, load)
+            checked.append(c)
+        except ParameterError as e:
+            checked.append(e)
+    valid = [c for c in checked if isinstance(c, Case)]
+    out: list[dict[str, Any]] = []
+    setup: Mapping[str, Any] = {}
+    if valid:
+        setup, out = _tirering.simulate_cases(
+            tire, load, speed * KMH, [c.to_core() for c in valid], **opts
+        )
+    results = iter(out)
+    return [c if isinstance(c, Exception) else _one(speed, setup, next(results)) for c in checked]
+
+
+def _one(
+    speed: float, setup: Mapping[str, Any], d: Mapping[str, Any]
+) -> SimulationResult | Exception:
+    return _result(speed, setup, d) if d["ok"] else d["exception"]
 
 
 def simulate(
@@ -257,6 +359,7 @@ def simulate(
     stiffness_variation: StiffnessVariation | None = None,
     rim_runout: Runout | None = None,
     mounting_angle: float = 0.0,
+    mounting_angle_deg: float | None = None,
     dt: float | None = None,
     revolutions: int = 2,
     steady_tol: float = 1e-4,
@@ -267,18 +370,28 @@ def simulate(
     window: float = 0.4,
     node_spacing: float = 0.002,
 ) -> SimulationResult:
-    """Spindle forces of the tire rolling at ``speed_kmh`` on a uniformity machine with a
-    fixed spindle set for ``load`` (N) with the uniform tire.
+    """Spindle forces of the tire rolling at ``speed_kmh`` (0 < v <= 400 km/h) on a
+    uniformity machine with a fixed spindle set for ``load`` (N) with the uniform tire.
 
     ``unbalance`` (with ``counterbalance=True`` a rim mass at its angle + pi,
     m_c R_c = m_a R_ua), ``runout`` (tread run-out), ``stiffness_variation``,
-    ``rim_runout`` with ``mounting_angle`` (rim angle at tire theta = 0). ``dt`` (s)
-    defaults to min(1e-4, 1/360 rev, a tenth of the highest coupled belt period) and is
-    rounded down to whole steps per revolution; a larger ``dt`` than that bound is a
-    ParameterError. The run stops once the harmonics of two consecutive revolutions
-    agree to ``steady_tol``; then ``revolutions`` more are analysed. ``contact=False``
-    leaves the belt on its rim springs alone (for checks)."""
-    case = Case(unbalance, counterbalance, runout, stiffness_variation, rim_runout, mounting_angle)
+    ``rim_runout`` with ``mounting_angle`` (rad; or ``mounting_angle_deg``: the rim
+    angle at tire theta = 0). A run-out must deviate from its mean by less than h0 and
+    the static deflection; its mean is a uniform radius change (it shifts the mean
+    forces, no harmonic). ``dt`` (s) defaults to min(1e-4, 1/360 rev, a tenth of the
+    highest coupled belt period) and is rounded down to whole steps per revolution; a
+    larger ``dt`` than that bound is a ParameterError. The run stops once the harmonics
+    of two consecutive revolutions agree to ``steady_tol``; then ``revolutions`` more are
+    analysed. ``contact=False`` leaves the belt on its rim springs alone (for checks)."""
+    case = Case(
+        unbalance,
+        counterbalance,
+        runout,
+        stiffness_variation,
+        rim_runout,
+        mounting_angle,
+        mounting_angle_deg,
+    )
     (r,) = simulate_cases(
         tire,
         speed_kmh,
@@ -305,64 +418,214 @@ def speed_sweep(
     load: float = 4000.0,
     *,
     cases: Mapping[str, Case] | None = None,
+    unbalance: Unbalance | None = None,
+    counterbalance: bool = False,
+    runout: Runout | None = None,
+    stiffness_variation: StiffnessVariation | None = None,
+    rim_runout: Runout | None = None,
+    mounting_angle: float = 0.0,
+    mounting_angle_deg: float | None = None,
+    method: str = "time",
+    n_harmonics: int = 10,
+    dt: float | None = None,
+    revolutions: int = 2,
+    steady_tol: float = 1e-4,
+    max_revolutions: int = 400,
+    contact: bool = True,
+    n_max: int = 100,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
     progress: bool = True,
-    **case_and_options: Any,
 ) -> pd.DataFrame:
-    """One row per speed (and per case, when ``cases`` maps names to :class:`Case`),
-    with :meth:`SimulationResult.summary` columns: ``*_pp`` are peak-to-peak values,
-    ``*_h{k}_pp`` harmonic peak-to-peak (2 A_k), ``*_h1_phase`` in rad. Without
-    ``cases``, the keyword arguments of :func:`simulate` describe the one case. A
-    failed speed is recorded with ``ok=False`` and its ``error``."""
-    case_keys = {
-        "unbalance",
-        "counterbalance",
-        "runout",
-        "stiffness_variation",
-        "rim_runout",
-        "mounting_angle",
-    }
-    case_kw = {k: v for k, v in case_and_options.items() if k in case_keys}
-    opts = {k: v for k, v in case_and_options.items() if k not in case_keys}
-    named = dict(cases) if cases is not None else {"": Case(**case_kw)}
-    if cases is not None and case_kw:
-        raise parameter_error(next(iter(case_kw)), "...", "either `cases` or case keywords")
+    """One row per speed (and per case, when ``cases`` maps names to :class:`Case`; a
+    ``case`` column then names it), with the :meth:`SimulationResult.summary` columns:
+    ``speed_kmh``, ``omega`` (time stepping only), and for s in fz, fx, my ``s_mean``,
+    ``s_pp`` (overall peak-to-peak), ``s_h{k}_pp`` (harmonic peak-to-peak, 2 A_k, N or
+    N m) and ``s_h{k}_phase`` (p_k, rad, SPEC §7) for every k = 1..``n_harmonics``; then
+    ``ok`` and ``error``. Without ``cases``, the case keywords of :func:`simulate`
+    describe the one case. ``method="time"`` steps in time (:func:`simulate`; the time
+    options ``dt`` .. ``node_spacing`` apply), ``"fast"`` uses the linearised model
+    (:func:`steady_harmonics`). A failed speed or case is recorded with ``ok=False`` and
+    its ``error``; the others are kept."""
+    if method not in METHODS:
+        raise parameter_error("method", method, f"one of {METHODS}")
+    load = _load(load)
+    n_harmonics = _n_harmonics(n_harmonics)
+    one = Case(
+        unbalance,
+        counterbalance,
+        runout,
+        stiffness_variation,
+        rim_runout,
+        mounting_angle,
+        mounting_angle_deg,
+    )
+    if cases is not None:
+        if one != Case():
+            raise parameter_error("cases", "...", "either `cases` or case keywords, not both")
+        if not isinstance(cases, Mapping) or not cases:
+            raise parameter_error("cases", cases, "a non-empty mapping of name -> tirering.Case")
+        for name, c in cases.items():
+            if not isinstance(c, Case):
+                raise parameter_error(f"cases[{name!r}]", c, "a tirering.Case")
+        named = dict(cases)
+    else:
+        named = {"": one}
+    if isinstance(speeds_kmh, str) or not isinstance(speeds_kmh, Iterable):
+        raise parameter_error("speeds_kmh", speeds_kmh, "a sequence of speeds (km/h)")
+    speeds = list(speeds_kmh)
+    if not speeds:
+        raise parameter_error("speeds_kmh", speeds, "at least one speed (km/h)")
+    speeds = [units.speed_kmh(v, name=f"speeds_kmh[{i}]") for i, v in enumerate(speeds)]
+    opts = _options(
+        dt,
+        revolutions,
+        steady_tol,
+        max_revolutions,
+        n_harmonics,
+        contact,
+        n_max,
+        window,
+        node_spacing,
+    )
+    del opts  # validated here so that a typo fails before the first speed
     rows = []
-    speeds = [float(s) for s in speeds_kmh]
     for speed in tqdm(speeds, desc="speed sweep", unit="speed", disable=not progress):
-        try:
-            results: list[Any] = simulate_cases(
-                tire, speed, list(named.values()), load=load, **opts
-            )
-        except (ParameterError, ConvergenceError) as e:
-            results = [e] * len(named)
+        results: list[Any]
+        if method == "time":
+            try:
+                results = simulate_cases(
+                    tire,
+                    speed,
+                    list(named.values()),
+                    load=load,
+                    dt=dt,
+                    revolutions=revolutions,
+                    steady_tol=steady_tol,
+                    max_revolutions=max_revolutions,
+                    n_harmonics=n_harmonics,
+                    contact=contact,
+                    n_max=n_max,
+                    window=window,
+                    node_spacing=node_spacing,
+                )
+            except (ParameterError, ConvergenceError) as e:
+                results = [e] * len(named)
+        else:
+            results = []
+            for c in named.values():
+                try:
+                    results.append(_steady(tire, speed, load, c, n_harmonics))
+                except (ParameterError, ConvergenceError) as e:
+                    results.append(e)
         for name, r in zip(named, results, strict=True):
             row: dict[str, Any] = {"case": name} if cases is not None else {}
             if isinstance(r, Exception):
                 row.update({"speed_kmh": speed, "ok": False, "error": f"{type(r).__name__}: {r}"})
             else:
                 row.update(r.summary())
-                row["ok"] = True
+                row.update({"ok": True, "error": ""})
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def static_state(tire: Tire, load: float = 4000.0, speed_kmh: float = 0.0, **options: Any) -> dict:
+@dataclass(frozen=True, eq=False)
+class StaticState:
+    """The coupled static state of the uniform tire on the fixed spindle (SPEC §5 setup).
+
+    ``state["key"]`` reads the same values under the earlier dict keys (``speed`` is
+    m/s there)."""
+
+    load: float
+    speed_kmh: float
+    omega: float
+    loaded_radius: float
+    effective_radius: float
+    deflection: float
+    contact_length: float
+    tangent_vertical_stiffness: float
+    q0: np.ndarray = field(repr=False)
+    contact_force: np.ndarray = field(repr=False)
+    jacobian: np.ndarray = field(repr=False)
+    coupled_frequencies_hz: np.ndarray = field(repr=False)
+
+    @property
+    def speed(self) -> float:
+        """Speed (m/s)."""
+        return self.speed_kmh * KMH
+
+    def keys(self) -> list[str]:
+        """The names ``state[...]`` accepts."""
+        return ["speed", *(f.name for f in fields(self))]
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self.keys():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self.keys()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.keys())
+
+
+def static_state(
+    tire: Tire,
+    load: float = 4000.0,
+    speed_kmh: float = 0.0,
+    *,
+    n_max: int = 100,
+    window: float = 0.4,
+    node_spacing: float = 0.002,
+) -> StaticState:
     """The coupled static state of the uniform tire on the fixed spindle (SPEC §5
-    setup): spindle height ``loaded_radius``, ``effective_radius``, ``omega``, the
-    static belt state ``q0`` = [x_b, z_b, theta_b], the contact Jacobian, the tangent
-    vertical stiffness at the fixed spindle (N/m) and the coupled belt frequencies (Hz)."""
-    speed = require_real("speed_kmh", speed_kmh, "finite and >= 0 km/h", lambda v: v >= 0)
-    return dict(_tirering.rolling_setup(tire, float(load), speed * KMH, **options))
+    setup) at ``load`` (N) and ``speed_kmh`` (0..400 km/h): spindle height
+    ``loaded_radius`` and ``deflection`` R + h0 - R_l (m), ``effective_radius`` (m),
+    ``omega`` (rad/s), the static belt state ``q0`` = [x_b, z_b, theta_b], the contact
+    force and Jacobian, the tangent vertical stiffness at the fixed spindle (N/m) and
+    the coupled belt frequencies (Hz)."""
+    speed = units.speed_kmh(speed_kmh, allow_zero=True)
+    require_int("n_max", n_max, "an integer 8..2000", lambda v: 8 <= v <= 2000)
+    d = _tirering.rolling_setup(
+        tire,
+        _load(load),
+        speed * KMH,
+        n_max=int(n_max),
+        window=require_real("window", window, "0 < window <= pi/2 rad"),
+        node_spacing=require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+    )
+    return StaticState(
+        load=float(d["load"]),
+        speed_kmh=speed,
+        omega=float(d["omega"]),
+        loaded_radius=float(d["loaded_radius"]),
+        effective_radius=float(d["effective_radius"]),
+        deflection=tire.free_radius - float(d["loaded_radius"]),
+        contact_length=float(d["contact_length"]),
+        tangent_vertical_stiffness=float(d["tangent_vertical_stiffness"]),
+        q0=d["q0"],
+        contact_force=d["contact_force"],
+        jacobian=d["jacobian"],
+        coupled_frequencies_hz=d["coupled_frequencies_hz"],
+    )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SteadyHarmonics(_Harmonics):
     """Spindle-force harmonics from the linearised frequency-domain model (the fast
     solver of Monte-Carlo studies); same conventions as :class:`SimulationResult`."""
 
     speed_kmh: float
-    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]]
-    _pp: Mapping[str, float]
+    _harm: Mapping[str, tuple[float, np.ndarray, np.ndarray]] = field(repr=False)
+    _pp: Mapping[str, float] = field(repr=False)
+
+
+def _steady(tire: Tire, speed: float, load: float, case: Case, n_harmonics: int) -> SteadyHarmonics:
+    case.check(tire, load)
+    d = _tirering.linear_response(tire, load, speed * KMH, case.to_core(), n_harmonics=n_harmonics)
+    harm, pp = _harmonics_of(d)
+    return SteadyHarmonics(speed, harm, pp)
 
 
 def steady_harmonics(
@@ -376,14 +639,20 @@ def steady_harmonics(
     stiffness_variation: StiffnessVariation | None = None,
     rim_runout: Runout | None = None,
     mounting_angle: float = 0.0,
+    mounting_angle_deg: float | None = None,
     n_harmonics: int = 10,
 ) -> SteadyHarmonics:
     """Steady spindle-force harmonics by the coupled model linearised about its static
     rolling state and solved per harmonic (milliseconds once the per-speed model is
-    built and cached; within 1 % of :func:`simulate` for H1 at the paper's settings)."""
-    case = Case(unbalance, counterbalance, runout, stiffness_variation, rim_runout, mounting_angle)
-    d = _tirering.linear_response(
-        tire, float(load), _speed(speed_kmh) * KMH, case.to_core(), n_harmonics=n_harmonics
+    built and cached; within 1 % of :func:`simulate` for H1 at the paper's settings).
+    Arguments as :func:`simulate`."""
+    case = Case(
+        unbalance,
+        counterbalance,
+        runout,
+        stiffness_variation,
+        rim_runout,
+        mounting_angle,
+        mounting_angle_deg,
     )
-    harm, pp = _harmonics_of(d)
-    return SteadyHarmonics(float(speed_kmh), harm, pp)
+    return _steady(tire, _speed(speed_kmh), _load(load), case, _n_harmonics(n_harmonics))

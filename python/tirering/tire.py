@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _tirering
-from .errors import parameter_error
+from .errors import as_real, parameter_error
 from .tir import rigid_ring_from_tir
 
 #: Field name -> (unit, description), in declaration order.
@@ -80,10 +80,10 @@ class Tire:
         for f in fields(self):
             if f.name in ("name", "metadata"):
                 continue
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise parameter_error(f.name, value, "a real number")
-            object.__setattr__(self, f.name, float(value))
+            value = as_real(getattr(self, f.name))
+            if value is None:
+                raise parameter_error(f.name, getattr(self, f.name), "a real number")
+            object.__setattr__(self, f.name, value)
         _tirering.validate_tire(self)
 
     @classmethod
