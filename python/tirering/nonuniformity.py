@@ -77,11 +77,9 @@ class _Fourier:
             raw = getattr(self, key)
             if isinstance(raw, str) or not hasattr(raw, "__len__"):
                 raise parameter_error(f"{self._name}.{key}", raw, "a sequence of numbers")
-            if len(raw) > MAX_ORDER + 1:
+            if len(raw) > MAX_SAMPLES // 2 + 1:
                 raise parameter_error(
-                    f"{self._name}.{key}",
-                    len(raw),
-                    f"at most {MAX_ORDER + 1} terms (orders 0..{MAX_ORDER})",
+                    f"{self._name}.{key}", len(raw), f"at most {MAX_SAMPLES // 2 + 1} terms"
                 )
             object.__setattr__(self, key, tuple(_finite(f"{self._name}.{key}", v) for v in raw))
         if len(self.cos) != len(self.sin):
