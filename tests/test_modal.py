@@ -29,12 +29,29 @@ def test_coefficients_match_spec_formulas(tire, omega):
 
 
 @pytest.mark.parametrize("omega", [10.0, 101.0, 250.0])
-def test_omega_squared_cancels(tire, omega):
-    d = tr.modal_coefficients(tire, n_max=100, omega=omega)
-    rest = tr.modal_coefficients(tire, n_max=100, omega=0.0)
-    n = d.n.to_numpy(dtype=float)
-    fixed = d.k - d.m * (n * omega) ** 2 - d.g * n * omega
-    np.testing.assert_allclose(fixed, rest.k, rtol=1e-10)
+def test_omega_squared_cancels(undamped, omega):
+    """Every omega^2 term cancels in k_n - m_n n^2 omega^2 - g_n n omega (SPEC §3), so
+    without damping the steady response to a load fixed in space, the kernel block
+    T(delta) from the direct modal sum, does not depend on speed, mode by mode (one mode
+    at a time, as a difference of two sums) and in total; the at-rest block is checked against the
+    independent closed form R u / F = n^2 / (pi k_n) per mode at delta = 0."""
+    _, _, _, k = modal(undamped, np.arange(0, 31), 0.0)
+
+    def one_mode(n: int, w: float) -> np.ndarray:
+        top = max(n + 1, 8)
+        return tr.modal_block(undamped, 0.0, w, n_min=n, n_max=top) - tr.modal_block(
+            undamped, 0.0, w, n_min=n + 1, n_max=top
+        )
+
+    for n in (1, 2, 5, 30):
+        rest = one_mode(n, 0.0)
+        spun = one_mode(n, omega)
+        np.testing.assert_allclose(spun, rest, rtol=1e-9, atol=1e-12 * np.abs(rest).max())
+        assert rest[0, 0] == pytest.approx(n**2 / (np.pi * k[n]), rel=1e-9)
+    for delta in (0.0, 0.05, 0.3, 1.0):
+        rest = tr.modal_block(undamped, delta, 0.0)
+        spun = tr.modal_block(undamped, delta, omega)
+        np.testing.assert_allclose(spun, rest, rtol=1e-9, atol=1e-12 * np.abs(rest).max())
 
 
 @pytest.mark.parametrize("omega", [20.0, 101.0, 200.0])

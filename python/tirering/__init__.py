@@ -22,6 +22,7 @@ from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .rolling import (
     Case,
     SimulationResult,
+    StaticState,
     SteadyHarmonics,
     simulate,
     simulate_cases,
@@ -38,6 +39,7 @@ __all__ = [
     "Case",
     "Runout",
     "SimulationResult",
+    "StaticState",
     "StiffnessVariation",
     "Unbalance",
     "simulate",

@@ -3,20 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from . import _tirering
+from . import _tirering, units
 from .errors import parameter_error, require_int, require_real
 from .tire import Tire
+from .units import KMH
 
-KMH = 1.0 / 3.6
+#: Contact solution methods: Newton (the default) or plain substitution (SPEC §4).
+METHODS = ("newton", "substitution")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ContactResult:
     """A converged contact solution. Resultants in ISO 8855 axes: ``fz`` up (the
     load), ``fx`` forward (rolling resistance gives fx < 0), ``my`` about +Y (the
@@ -39,16 +41,16 @@ class ContactResult:
     residual: float
     ds: float
     width: float
-    phi: np.ndarray
-    line_load: np.ndarray
-    u_b: np.ndarray
-    v_b: np.ndarray
-    beta: np.ndarray
-    u_s: np.ndarray
-    v_s: np.ndarray
-    f_n: np.ndarray
-    f_t: np.ndarray
-    active: np.ndarray
+    phi: np.ndarray = field(repr=False)
+    line_load: np.ndarray = field(repr=False)
+    u_b: np.ndarray = field(repr=False)
+    v_b: np.ndarray = field(repr=False)
+    beta: np.ndarray = field(repr=False)
+    u_s: np.ndarray = field(repr=False)
+    v_s: np.ndarray = field(repr=False)
+    f_n: np.ndarray = field(repr=False)
+    f_t: np.ndarray = field(repr=False)
+    active: np.ndarray = field(repr=False)
 
     @property
     def x(self) -> np.ndarray:
@@ -122,20 +124,26 @@ def solve_contact(
     if omega is not None:
         kwargs["omega"] = require_real("omega", omega, "finite and >= 0 rad/s")
     if speed_kmh is not None:
-        kwargs["speed"] = require_real("speed_kmh", speed_kmh, "finite and > 0 km/h") * KMH
+        kwargs["speed"] = units.speed_kmh(speed_kmh) * KMH
     if effective_radius is not None:
         kwargs["effective_radius"] = require_real(
             "effective_radius", effective_radius, "finite and > 0 m"
         )
-    require_int("n_max", n_max, "an integer >= 8", lambda v: v >= 0)
-    require_int("max_iterations", max_iterations, "an integer >= 1", lambda v: v >= 1)
+    n_max = require_int("n_max", n_max, "an integer 8..2000", lambda v: v >= 0)
+    max_iterations = require_int(
+        "max_iterations", max_iterations, "an integer >= 1", lambda v: v >= 1
+    )
+    if not isinstance(tread_moment, bool | np.bool_):
+        raise parameter_error("tread_moment", tread_moment, "True or False")
+    if method not in METHODS:
+        raise parameter_error("method", method, f"one of {METHODS}")
     d = _tirering.solve_contact(
         tire,
         window=require_real("window", window, "0 < window <= pi/2 rad"),
         node_spacing=require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
         n_max=n_max,
         tread_moment=bool(tread_moment),
-        tol=require_real("tol", tol, "finite and > 0"),
+        tol=require_real("tol", tol, "finite and > 0", lambda v: v > 0),
         max_iterations=max_iterations,
         method=method,
         **kwargs,
@@ -157,6 +165,9 @@ def load_deflection(
     (m), secant_stiffness = load/deflection and tangent_stiffness = dFz/d(deflection)
     (N/m, central difference of two displacement-controlled solves at +/- ``step``),
     iterations (Newton iterations of the final solve)."""
+    step = require_real("step", step, "finite and > 0 m", lambda v: v > 0)
+    if isinstance(loads, str) or not isinstance(loads, Iterable):
+        raise parameter_error("loads", loads, "a sequence of loads (N)")
     rows = []
     for load in loads:
         c = solve_contact(tire, load, omega=omega, **options)

@@ -61,14 +61,18 @@ class Case:
         object.__setattr__(self, "mounting_angle", angle)
 
     def check(self, tire: Tire, load: float) -> None:
-        """Refuse a run-out (tread or rim) whose deviation from the mean radius is not
-        below both the tread thickness h0 and the static deflection at ``load`` (SPEC §8)."""
+        """Refuse a run-out (tread or rim) whose largest change of the radius (its mean,
+        a uniform radius change, plus its deviation from the mean) is not below both the
+        tread thickness h0 and the static deflection at ``load`` (SPEC §8)."""
         for name, runout in (("runout", self.runout), ("rim_runout", self.rim_runout)):
-            if runout is None or len(runout.cos) <= 1:
+            if runout is None or not runout.cos:
                 continue
             worst = max(
-                [runout.deviation()] + [runout.amplitude(k) for k in range(1, len(runout.cos))]
+                [abs(runout.cos[0]) + runout.deviation()]
+                + [runout.amplitude(k) for k in range(1, len(runout.cos))]
             )
+            if worst == 0.0:
+                continue
             deflection = _static_deflection(tire, load)
             if worst < tire.h0 and worst < deflection:
                 continue
