@@ -2,7 +2,9 @@
 //! force variations caused by non-uniformity. No Python in here.
 //!
 //! Rooms: [`params`] (the tire), [`modal`] (ring modes and waves), [`flexibility`]
-//! (the steady-state kernel), [`contact`] (flat-road contact solve), [`error`].
+//! (the steady-state kernel), [`contact`] (flat-road contact: tread law, solvers,
+//! drivers), [`setup`] (the coupled static state), [`rolling`] (the time loop),
+//! [`linear`] (the fast steady-state solver), [`montecarlo`], [`error`].
 
 pub mod contact;
 pub mod error;
@@ -18,4 +20,5 @@ pub use params::Tire;
 pub mod nonuniformity;
 pub mod rigid_ring;
 pub mod rolling;
+pub mod setup;
 pub mod uniformity;

@@ -23,7 +23,7 @@ use crate::contact::{ContactState, Control, Prepared, RollingRadius, solve_prepa
 use crate::error::{Error, Result};
 use crate::nonuniformity::NonUniformity;
 use crate::rigid_ring::RigidRing;
-use crate::rolling::Setup;
+use crate::setup::Setup;
 use crate::uniformity::Harmonic;
 
 type C64 = Complex<f64>;

@@ -97,6 +97,27 @@ impl<T> IntoPyResult<T> for Result<T, Error> {
     }
 }
 
+/// Names of the core error variants, in the order of the table above.
+pub const VARIANTS: [&str; 5] = [
+    "InvalidParameter",
+    "LiftOff",
+    "BottomOut",
+    "WindowEdge",
+    "NoConvergence",
+];
+
+/// Raise the Python exception that the named core error variant maps to (for tests
+/// of the error mapping).
+#[pyfunction]
+pub fn _raise_core_error(kind: &str) -> PyResult<()> {
+    match sample(kind) {
+        Some(e) => Err(to_pyerr(e)),
+        None => Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "unknown core error variant {kind:?}"
+        ))),
+    }
+}
+
 /// Build one core error of the named variant (for the tests of this mapping).
 pub fn sample(kind: &str) -> Option<Error> {
     let p = |name: &str| (name.to_string(), 1.5, "a range".to_string());

@@ -1,0 +1,89 @@
+//! Flat-road contact of the flexible ring (SPEC §4, paper eqs. 9–13).
+//!
+//! Massless tread springs sit on the ring at the grid nodes. A tip in contact sticks
+//! to the road (full adhesion) at `x = R_e phi + tip_shift`, `z = -R_l`. The ring
+//! displacements `U` and the nodal generalised forces `Q(U)` satisfy `U = T Q(U)`.
+//!
+//! Rooms:
+//! - [`tread`]: the tread law — kinematics of a stuck tip, node forces and their
+//!   Jacobian, the resultant on the ring; the [`Tread`] and [`Road`] types.
+//! - [`newton`]: the standalone re-linearised Newton / active-set solve of one
+//!   contact problem ([`ContactProblem::solve`]).
+//! - [`band`]: the chord-Newton band solver of the time loop ([`BandSolver`]).
+//! - [`driver`]: the loops around a solve — load control, the R_e rule, the speed
+//!   fixed point — and the assembled [`ContactSolution`].
+//!
+//! All forces here are in the model axes (x toward +phi at the contact, i.e.
+//! rearward; z up); [`ContactSolution`] converts its resultants to ISO 8855.
+
+pub mod band;
+pub mod driver;
+pub mod newton;
+pub mod tread;
+
+pub use band::BandSolver;
+pub use driver::{
+    ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_prepared,
+};
+pub use newton::{ContactProblem, ContactState, SolveFailure, SolveReport};
+pub use tread::{
+    NodeForces, Road, Tread, TreadSpring, node_forces, node_resultant, node_resultant_at,
+    tread_kinematics,
+};
+
+use crate::error::{Error, Result};
+
+/// Iterative method of the contact solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Re-linearised Newton (the default; SPEC §4).
+    Newton,
+    /// Plain substitution `U <- T Q(U)`; diverges for realistic tread stiffness.
+    Substitution,
+}
+
+/// Numerical options of the contact solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactOptions {
+    /// Half-width of the node window around the contact centre (rad).
+    pub window: f64,
+    /// Largest node spacing as arc length R dphi (m); at most 5 mm.
+    pub node_spacing: f64,
+    /// Highest ring mode in the kernel (>= 8).
+    pub n_max: usize,
+    /// Include the tread moment `M = u_s F_t - v_s F_n` on the ring.
+    pub tread_moment: bool,
+    /// Newton stops when max |dU| < tol (m; rotations counted as R dbeta).
+    pub tol: f64,
+    /// Iteration limit of one contact solve.
+    pub max_iterations: usize,
+    /// Newton (default) or plain substitution.
+    pub method: Method,
+}
+
+impl Default for ContactOptions {
+    fn default() -> Self {
+        ContactOptions {
+            window: 0.4,
+            node_spacing: 2e-3,
+            n_max: 100,
+            tread_moment: true,
+            tol: 1e-10,
+            max_iterations: 50,
+            method: Method::Newton,
+        }
+    }
+}
+
+impl ContactOptions {
+    /// Validate the options that are not checked by [`Grid`] or [`Kernel`].
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(Error::invalid("tol", self.tol, "finite and > 0"));
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::invalid("max_iterations", 0.0, ">= 1"));
+        }
+        Ok(())
+    }
+}

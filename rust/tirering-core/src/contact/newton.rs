@@ -1,0 +1,293 @@
+//! The standalone contact solve: `U = T Q(U)` by re-linearised Newton on the active
+//! nodes, `(I - H_A T_AA) Q_A = F_A` with `F = Q(U) - H U` and `H = dQ/dU`, updating
+//! the active set each iteration (with a guard against cycling). Plain substitution
+//! `U <- T Q(U)` is kept as a selectable method only to show that it diverges.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::Method;
+use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces, tread_kinematics};
+use crate::flexibility::{Grid, Kernel};
+
+/// Iterate of a contact solve: ring displacements at every node and the active set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactState {
+    /// `[u_b, v_b, beta]` at every node.
+    pub u: Vec<Vector3<f64>>,
+    /// Whether each node is in contact.
+    pub active: Vec<bool>,
+}
+
+impl ContactState {
+    /// The undeformed ring, nothing active yet.
+    pub fn undeformed(len: usize) -> Self {
+        ContactState {
+            u: vec![Vector3::zeros(); len],
+            active: vec![false; len],
+        }
+    }
+}
+
+/// Everything one contact solve needs besides the iterate.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactProblem<'a> {
+    /// Flexibility kernel on the grid.
+    pub kernel: &'a Kernel,
+    /// The grid of the kernel.
+    pub grid: &'a Grid,
+    /// Tread per node.
+    pub tread: &'a Tread,
+    /// Ring radius R (m).
+    pub radius: f64,
+}
+
+/// Why a single contact solve stopped without a solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SolveFailure {
+    /// No node touches the road.
+    NoContact,
+    /// The iteration limit was reached or the linear system was singular.
+    NoConvergence {
+        /// Iterations done.
+        iterations: usize,
+        /// Last max |dU| (m).
+        residual: f64,
+    },
+}
+
+/// What a converged contact solve reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveReport {
+    /// Iterations used.
+    pub iterations: usize,
+    /// max |U - T Q(U)| at the solution (m; rotations as R beta).
+    pub residual: f64,
+}
+
+/// max over nodes of |a - b| (rotations counted as R dbeta); infinite if any entry
+/// is not finite, so that a diverging iterate can never pass for a converged one.
+fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) -> f64 {
+    let mut m = 0.0_f64;
+    for (x, y) in a.iter().zip(b) {
+        let d = x - y;
+        for v in [d[0], d[1], d[2] * radius] {
+            if !v.is_finite() {
+                return f64::INFINITY;
+            }
+            m = m.max(v.abs());
+        }
+    }
+    m
+}
+
+impl<'a> ContactProblem<'a> {
+    fn x_tip(&self, road: &Road, j: usize) -> f64 {
+        road.effective_radius * self.grid.phi(j) + road.tip_shift
+    }
+
+    /// Tread kinematics at node j for the iterate `u`.
+    pub fn kinematics(&self, road: &Road, j: usize, u: &Vector3<f64>) -> (f64, f64) {
+        tread_kinematics(
+            self.grid.phi(j),
+            self.x_tip(road, j),
+            road.distance,
+            self.radius,
+            u,
+        )
+    }
+
+    /// Forces at node j for the iterate `u` (whether or not it is active).
+    pub fn forces(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeForces {
+        node_forces(
+            self.grid.phi(j),
+            self.x_tip(road, j),
+            road.distance,
+            self.radius,
+            u,
+            &TreadSpring {
+                k_n: self.tread.k_n[j],
+                k_t: self.tread.k_t[j],
+                h_local: self.tread.h_local[j],
+                moment: self.tread.moment,
+            },
+        )
+    }
+
+    fn active_set(&self, road: &Road, u: &[Vector3<f64>]) -> Vec<bool> {
+        (0..self.grid.len)
+            .map(|j| self.kinematics(road, j, &u[j]).0 < self.tread.h_local[j])
+            .collect()
+    }
+
+    /// `U = T Q` for loads on the listed nodes.
+    fn displacements(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        (0..self.grid.len)
+            .map(|j| {
+                nodes.iter().zip(q).fold(Vector3::zeros(), |acc, (&k, qk)| {
+                    acc + self.kernel.block(j, k) * qk
+                })
+            })
+            .collect()
+    }
+
+    /// Solve `U = T Q(U)` from the iterate in `state` (a warm start, or
+    /// [`ContactState::undeformed`]); on success `state` holds the solution.
+    pub fn solve(
+        &self,
+        road: &Road,
+        state: &mut ContactState,
+        method: Method,
+        tol: f64,
+        max_iterations: usize,
+    ) -> std::result::Result<SolveReport, SolveFailure> {
+        let n = self.grid.len;
+        let r = self.radius;
+        let mut active = self.active_set(road, &state.u);
+        let mut history: Vec<Vec<bool>> = vec![active.clone()];
+        let mut cycling = false;
+        let mut last_du = f64::INFINITY;
+        let mut restarted = false;
+        let mut flips = vec![0u8; n];
+        let mut pinned = vec![false; n];
+        for iteration in 1..=max_iterations {
+            let mut nodes: Vec<usize> = (0..n).filter(|&j| active[j]).collect();
+            if nodes.is_empty() && !restarted {
+                // A warm start from a deeper contact can leave the deflected ring
+                // clear of a higher road: restart once from the undeformed ring.
+                restarted = true;
+                state.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+                active = self.active_set(road, &state.u);
+                nodes = (0..n).filter(|&j| active[j]).collect();
+            }
+            if nodes.is_empty() {
+                return Err(SolveFailure::NoContact);
+            }
+            let na = nodes.len();
+            let forces: Vec<NodeForces> = nodes
+                .iter()
+                .map(|&j| self.forces(road, j, &state.u[j]))
+                .collect();
+            let q: Vec<Vector3<f64>> = match method {
+                Method::Substitution => forces.iter().map(|f| f.q).collect(),
+                Method::Newton => {
+                    // (I - H_A T_AA) Q_A = F_A, F = Q(U) - H U.
+                    let mut a = DMatrix::<f64>::identity(3 * na, 3 * na);
+                    let mut rhs = DVector::<f64>::zeros(3 * na);
+                    for (ia, (&ja, fa)) in nodes.iter().zip(&forces).enumerate() {
+                        let fvec = fa.q - fa.jac * state.u[ja];
+                        rhs.fixed_rows_mut::<3>(3 * ia).copy_from(&fvec);
+                        for (ib, &jb) in nodes.iter().enumerate() {
+                            let ht = fa.jac * self.kernel.block(ja, jb);
+                            let mut blk = a.fixed_view_mut::<3, 3>(3 * ia, 3 * ib);
+                            blk -= ht;
+                        }
+                    }
+                    let Some(sol) = a.lu().solve(&rhs) else {
+                        return Err(SolveFailure::NoConvergence {
+                            iterations: iteration,
+                            residual: last_du,
+                        });
+                    };
+                    (0..na)
+                        .map(|i| sol.fixed_rows::<3>(3 * i).into_owned())
+                        .collect()
+                }
+            };
+            let u_new = self.displacements(&nodes, &q);
+            let du = max_change(&u_new, &state.u, r);
+            state.u = u_new;
+            last_du = du;
+            if !du.is_finite() {
+                break;
+            }
+            let mut proposed = self.active_set(road, &state.u);
+            // A node that keeps flipping has no consistent state in this model: in
+            // contact its tangential (adhesion) force lifts it off, released it
+            // penetrates. It sits at the contact boundary with a vanishing normal
+            // force; release it for good (the penetration left is below its last flip).
+            for j in 0..n {
+                if proposed[j] != active[j] {
+                    flips[j] += 1;
+                    if flips[j] >= 3 {
+                        pinned[j] = true;
+                    }
+                }
+                if pinned[j] {
+                    proposed[j] = false;
+                }
+            }
+            if proposed == active && du < tol {
+                state.active = active;
+                let residual = self.residual(road, state);
+                return Ok(SolveReport {
+                    iterations: iteration,
+                    residual,
+                });
+            }
+            if !cycling && proposed != active && history.contains(&proposed) {
+                cycling = true;
+            }
+            active = if cycling && proposed != active {
+                // Cycle guard: change only the node whose contact condition is most
+                // violated, so that the active set moves monotonically.
+                let mut next = active.clone();
+                let worst = (0..n)
+                    .filter(|&j| proposed[j] != active[j])
+                    .max_by(|&a, &b| {
+                        let ga =
+                            (self.kinematics(road, a, &state.u[a]).0 - self.tread.h_local[a]).abs();
+                        let gb =
+                            (self.kinematics(road, b, &state.u[b]).0 - self.tread.h_local[b]).abs();
+                        ga.total_cmp(&gb)
+                    })
+                    .expect("sets differ");
+                next[worst] = proposed[worst];
+                next
+            } else {
+                proposed
+            };
+            history.push(active.clone());
+        }
+        Err(SolveFailure::NoConvergence {
+            iterations: max_iterations,
+            residual: last_du,
+        })
+    }
+
+    /// max |U - T Q(U)| over all nodes for the state's active set.
+    pub fn residual(&self, road: &Road, state: &ContactState) -> f64 {
+        let nodes: Vec<usize> = (0..self.grid.len).filter(|&j| state.active[j]).collect();
+        let q: Vec<Vector3<f64>> = nodes
+            .iter()
+            .map(|&j| self.forces(road, j, &state.u[j]).q)
+            .collect();
+        max_change(&self.displacements(&nodes, &q), &state.u, self.radius)
+    }
+
+    /// Leading (entry) and trailing (exit) edges of the contact, interpolated where
+    /// `u_s` reaches `h_local` between nodes, with the tip shear `v_s` interpolated at
+    /// the entry. Returns `(phi_entry, v_s_entry, phi_exit)`, or `None` when the
+    /// contact touches the window edge or is empty.
+    pub fn edges(&self, road: &Road, state: &ContactState) -> Option<(f64, f64, f64)> {
+        let n = self.grid.len;
+        let first = state.active.iter().position(|&a| a)?;
+        let last = state.active.iter().rposition(|&a| a)?;
+        if first == 0 || last == n - 1 {
+            return None;
+        }
+        let gap = |j: usize| {
+            let (us, vs) = self.kinematics(road, j, &state.u[j]);
+            (us - self.tread.h_local[j], vs)
+        };
+        let (g0, v0) = gap(first - 1);
+        let (g1, v1) = gap(first);
+        let t = g0 / (g0 - g1);
+        let phi_entry = self.grid.phi(first - 1) + t * self.grid.dphi;
+        let v_entry = v0 + t * (v1 - v0);
+        let (g2, _) = gap(last);
+        let (g3, _) = gap(last + 1);
+        let t = g2 / (g2 - g3);
+        let phi_exit = self.grid.phi(last) + t * self.grid.dphi;
+        Some((phi_entry, v_entry, phi_exit))
+    }
+}

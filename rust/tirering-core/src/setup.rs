@@ -1,0 +1,236 @@
+//! The coupled static state of the uniform tire at the test speed (SPEC §5): spindle
+//! height for the nominal load, nominal R_e with omega = V / R_e, the belt's static
+//! deflection and the contact's stiffness seen by the belt. Both the time loop
+//! ([`crate::rolling`]) and the linear model ([`crate::linear`]) start from it.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::contact::{
+    ContactOptions, ContactSolution, ContactState, Control, Prepared, RollingRadius, solve_prepared,
+};
+use crate::error::{Error, Result, non_negative, positive};
+use crate::params::Tire;
+
+/// The coupled static state of the uniform tire at the test speed.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The tire.
+    pub tire: Tire,
+    /// Nominal load (N).
+    pub load: f64,
+    /// Travel speed V (m/s).
+    pub speed: f64,
+    /// Spin speed omega = V / R_e (rad/s).
+    pub omega: f64,
+    /// Spindle height: rim centre to road (m), held during the run.
+    pub loaded_radius: f64,
+    /// Nominal effective rolling radius (m), held during the run.
+    pub effective_radius: f64,
+    /// Static belt displacement `[x_b, z_b, theta_b]`.
+    pub q0: Vector3<f64>,
+    /// Contact force on the belt at the static state, model axes `[F_x, F_z, M_y]`.
+    pub contact_force: Vector3<f64>,
+    /// `dF_c/dq` at the static state (central differences).
+    pub jacobian: Matrix3<f64>,
+    /// Grid, n >= 2 kernel and uniform tread.
+    pub prepared: Prepared,
+    /// Static contact state (warm start of every run).
+    pub state: ContactState,
+    /// Static contact solution.
+    pub solution: ContactSolution,
+    /// Options used.
+    pub options: ContactOptions,
+}
+
+fn contact_force(sol: &ContactSolution) -> Vector3<f64> {
+    Vector3::new(-sol.fx, sol.fz, sol.my)
+}
+
+impl Setup {
+    /// Solve the coupled static state for `load` (N) at travel speed `speed` (m/s).
+    pub fn new(tire: &Tire, load: f64, speed: f64, opts: &ContactOptions) -> Result<Setup> {
+        tire.validate()?;
+        opts.validate()?;
+        positive("load", load)?;
+        non_negative("speed", speed)?;
+        let mut omega = speed / tire.free_radius();
+        let mut prepared = Prepared::new(tire, omega, 2, opts)?;
+        let mut state = ContactState::undeformed(prepared.grid.len);
+        let mut shift = 0.0;
+        for _ in 0..30 {
+            let sol = Self::static_shift(tire, &prepared, load, opts, &mut state, &mut shift)?;
+            let new_omega = speed / sol.effective_radius;
+            if (new_omega - omega).abs() <= 1e-12 * omega {
+                let f = contact_force(&sol);
+                let q0 = Vector3::new(f[0] / tire.k_bx, f[1] / tire.k_bz, f[2] / tire.k_bt);
+                let mut setup = Setup {
+                    tire: *tire,
+                    load,
+                    speed,
+                    omega,
+                    loaded_radius: sol.loaded_radius - q0[1],
+                    effective_radius: sol.effective_radius,
+                    q0,
+                    contact_force: f,
+                    jacobian: Matrix3::zeros(),
+                    prepared,
+                    state,
+                    solution: sol,
+                    options: *opts,
+                };
+                setup.jacobian = setup.contact_jacobian()?;
+                return Ok(setup);
+            }
+            omega = new_omega;
+            prepared = Prepared::new(tire, omega, 2, opts)?;
+        }
+        Err(Error::NoConvergence {
+            what: "speed fixed point omega = V / R_e of the coupled static state".into(),
+            iterations: 30,
+            residual: f64::NAN,
+        })
+    }
+
+    /// Load control with R_e solved, and a secant on the tip shift s so that
+    /// `s = -x_b - R theta_b` with the belt in static equilibrium on its springs.
+    fn static_shift(
+        tire: &Tire,
+        prepared: &Prepared,
+        load: f64,
+        opts: &ContactOptions,
+        state: &mut ContactState,
+        shift: &mut f64,
+    ) -> Result<ContactSolution> {
+        let mismatch = |s: f64, state: &mut ContactState| -> Result<(f64, ContactSolution)> {
+            let sol = solve_prepared(
+                prepared,
+                tire,
+                Control::Load(load),
+                RollingRadius::Solve,
+                s,
+                opts,
+                state,
+            )?;
+            let f = contact_force(&sol);
+            Ok((s + f[0] / tire.k_bx + tire.r * f[2] / tire.k_bt, sol))
+        };
+        let mut s0 = *shift;
+        let (mut f0, mut sol) = mismatch(s0, state)?;
+        // Slope estimate: a longitudinal contact stiffness of ~2e6 N/m against the
+        // rim springs referred to the tread; the secant corrects it.
+        let mut s1 = s0 - f0 / (1.0 + 2e6 * (1.0 / tire.k_bx + tire.r * tire.r / tire.k_bt));
+        for _ in 0..40 {
+            if f0.abs() < 1e-14 {
+                *shift = s0;
+                return Ok(sol);
+            }
+            let (f1, sol1) = mismatch(s1, state)?;
+            sol = sol1;
+            let next = if f1 != f0 {
+                s1 - f1 * (s1 - s0) / (f1 - f0)
+            } else {
+                s1
+            };
+            s0 = s1;
+            f0 = f1;
+            s1 = next;
+            if (s1 - s0).abs() < 1e-15 {
+                *shift = s0;
+                return Ok(sol);
+            }
+        }
+        Err(Error::NoConvergence {
+            what: "static belt slip of the coupled setup".into(),
+            iterations: 40,
+            residual: f0.abs(),
+        })
+    }
+
+    /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for a belt state q,
+    /// with R_e and omega held, for the uniform tread (or `tread` if given).
+    pub fn contact_at(&self, q: &Vector3<f64>, state: &mut ContactState) -> Result<Vector3<f64>> {
+        self.contact_at_height(self.loaded_radius, q, state)
+    }
+
+    /// [`Setup::contact_at`] with the spindle at `loaded_radius` instead of the setup's.
+    fn contact_at_height(
+        &self,
+        loaded_radius: f64,
+        q: &Vector3<f64>,
+        state: &mut ContactState,
+    ) -> Result<Vector3<f64>> {
+        let d = loaded_radius + q[1];
+        let s = -q[0] - self.tire.r * q[2];
+        let sol = solve_prepared(
+            &self.prepared,
+            &self.tire,
+            Control::LoadedRadius(d),
+            RollingRadius::Given(self.effective_radius),
+            s,
+            &self.options,
+            state,
+        )?;
+        Ok(contact_force(&sol))
+    }
+
+    fn contact_jacobian(&self) -> Result<Matrix3<f64>> {
+        let mut jac = Matrix3::zeros();
+        let steps = [1e-6, 1e-6, 1e-6 / self.tire.r];
+        for c in 0..3 {
+            let mut qp = self.q0;
+            let mut qm = self.q0;
+            qp[c] += steps[c];
+            qm[c] -= steps[c];
+            let fp = self.contact_at(&qp, &mut self.state.clone())?;
+            let fm = self.contact_at(&qm, &mut self.state.clone())?;
+            jac.set_column(c, &((fp - fm) / (2.0 * steps[c])));
+        }
+        Ok(jac)
+    }
+
+    /// Coupled static equilibrium at spindle height `loaded_radius` (R_e, omega held):
+    /// returns the belt state q with `F_c(q) = K q` (chord Newton with the setup's
+    /// Jacobian). The static spindle load is `k_bz q[1]`.
+    pub fn static_at_spindle(&self, loaded_radius: f64) -> Result<Vector3<f64>> {
+        let k = Matrix3::from_diagonal(&Vector3::new(
+            self.tire.k_bx,
+            self.tire.k_bz,
+            self.tire.k_bt,
+        ));
+        let chord = (self.jacobian - k)
+            .try_inverse()
+            .ok_or_else(|| Error::invalid("k_bz", self.tire.k_bz, "a regular coupled stiffness"))?;
+        let mut q = self.q0;
+        let mut state = self.state.clone();
+        for it in 1..=100 {
+            let g = self.contact_at_height(loaded_radius, &q, &mut state)? - k * q;
+            let dq = chord * g;
+            q -= dq;
+            if dq[0]
+                .abs()
+                .max(dq[1].abs())
+                .max((dq[2] * self.tire.r).abs())
+                < 1e-13
+            {
+                return Ok(q);
+            }
+            if it == 100 {
+                return Err(Error::NoConvergence {
+                    what: "coupled static equilibrium".into(),
+                    iterations: it,
+                    residual: g.norm(),
+                });
+            }
+        }
+        unreachable!()
+    }
+
+    /// Tangent vertical stiffness of the coupled static state at the fixed spindle,
+    /// -dF_z/dR_l by a central difference of [`Setup::static_at_spindle`] (N/m).
+    pub fn tangent_vertical_stiffness(&self) -> Result<f64> {
+        let h = 2e-6;
+        let up = self.static_at_spindle(self.loaded_radius + h)?;
+        let down = self.static_at_spindle(self.loaded_radius - h)?;
+        Ok(self.tire.k_bz * (down[1] - up[1]) / (2.0 * h))
+    }
+}

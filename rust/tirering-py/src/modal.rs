@@ -1,0 +1,117 @@
+//! Ring-mode bindings: modal coefficients, free-wave frequencies, the flexibility
+//! block and the dense flexibility matrix.
+
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{Out, matrix, matrix3};
+use crate::error::{IntoPyResult, to_pyerr};
+use crate::tire::tire_from_py;
+use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
+use tirering_core::modal;
+
+/// Modal coefficients m_n, g_n, c_n, k_n for n = 0..=n_max at spin speed omega (rad/s).
+#[pyfunction]
+#[pyo3(signature = (tire, n_max, omega))]
+pub fn modal_coefficients<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    n_max: usize,
+    omega: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    t.validate().py()?;
+    let rows: Vec<_> = (0..=n_max)
+        .map(|n| modal::coefficients(&t, n, omega))
+        .collect();
+    let out = Out::new(py);
+    out.array("n", (0..=n_max).map(|n| n as i64).collect())?
+        .column("m", &rows, |c| c.m)?
+        .column("g", &rows, |c| c.g)?
+        .column("c", &rows, |c| c.c)?
+        .column("k", &rows, |c| c.k)?;
+    Ok(out.into_dict())
+}
+
+/// Free-wave angular frequencies (rad/s) for n = 0..=n_max: keys n, rot_fwd, rot_bwd,
+/// fix_fwd, fix_bwd.
+#[pyfunction]
+#[pyo3(signature = (tire, n_max, omega))]
+pub fn wave_frequencies<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    n_max: usize,
+    omega: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    t.validate().py()?;
+    if !(omega.is_finite() && omega >= 0.0) {
+        return Err(to_pyerr(tirering_core::Error::invalid(
+            "omega",
+            omega,
+            "finite and >= 0 rad/s",
+        )));
+    }
+    let rows = (0..=n_max)
+        .map(|n| modal::wave_frequencies(&t, n, omega))
+        .collect::<Result<Vec<_>, _>>()
+        .py()?;
+    let out = Out::new(py);
+    out.column("n", &rows, |w| w.n as i64)?
+        .column("rot_fwd", &rows, |w| w.rot_fwd)?
+        .column("rot_bwd", &rows, |w| w.rot_bwd)?
+        .column("fix_fwd", &rows, |w| w.fix_fwd)?
+        .column("fix_bwd", &rows, |w| w.fix_bwd)?;
+    Ok(out.into_dict())
+}
+
+/// The 3x3 flexibility block T(delta) by the direct modal sum over n_min..=n_max.
+#[pyfunction]
+#[pyo3(signature = (tire, omega, delta, n_min, n_max))]
+pub fn modal_block<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    omega: f64,
+    delta: f64,
+    n_min: usize,
+    n_max: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let t = tire_from_py(tire)?;
+    t.validate().py()?;
+    let b = core_modal_block(&t, omega, delta, n_min, n_max).py()?;
+    matrix3(py, &b)
+}
+
+/// Node angles and a dense matrix, as numpy arrays.
+type AnglesAndMatrix<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// The dense 3N x 3N flexibility matrix on the default window grid, node-major
+/// ([u_0, v_0, beta_0, u_1, ...]); returns (phi, T).
+#[pyfunction]
+#[pyo3(signature = (tire, omega, n_min=0, n_max=100, window=0.4, node_spacing=0.002))]
+pub fn flexibility_matrix<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    omega: f64,
+    n_min: usize,
+    n_max: usize,
+    window: f64,
+    node_spacing: f64,
+) -> PyResult<AnglesAndMatrix<'py>> {
+    let t = tire_from_py(tire)?;
+    let (phi, dense) = py
+        .detach(|| -> tirering_core::Result<_> {
+            t.validate()?;
+            let grid = Grid::window(window, node_spacing, t.r)?;
+            let k = Kernel::build(&t, omega, &grid, n_min, n_max)?;
+            Ok((grid.angles(), k.to_dense()))
+        })
+        .py()?;
+    let n = dense.nrows();
+    // nalgebra is column-major; build row vectors explicitly.
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| dense[(i, j)]).collect())
+        .collect();
+    Ok((phi.into_pyarray(py), matrix(py, &rows, n)?))
+}

@@ -1,0 +1,231 @@
+//! Monte-Carlo binding: a study from its dict of distribution tuples, and one batch
+//! of samples evaluated by the linear model or by time stepping.
+
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::convert::{Out, contact_options};
+use crate::error::{IntoPyResult, ParameterError};
+use crate::linear::linear_models;
+use crate::tire::tire_from_py;
+use tirering_core::montecarlo::{self, Dist, HarmonicSpec, Study};
+use tirering_core::rolling::{RollingOptions, Setup};
+
+fn dist_from(obj: &Bound<'_, PyAny>) -> PyResult<Dist> {
+    let (kind, a, b): (String, f64, f64) = obj.extract()?;
+    Ok(match kind.as_str() {
+        "constant" => Dist::Constant(a),
+        "normal" => Dist::Normal { mean: a, sd: b },
+        "uniform" => Dist::Uniform { lo: a, hi: b },
+        "rayleigh" => Dist::Rayleigh { scale: a },
+        "lognormal" => Dist::LogNormal { mu: a, sigma: b },
+        other => {
+            return Err(ParameterError::new_err(format!(
+                "unknown distribution {other:?}"
+            )));
+        }
+    })
+}
+
+fn harmonics_from(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Vec<HarmonicSpec>> {
+    let Some(list) = d.get_item(key)? else {
+        return Ok(Vec::new());
+    };
+    list.cast::<PyList>()?
+        .iter()
+        .map(|h| {
+            let (order, amp, ang): (usize, Bound<'_, PyAny>, Bound<'_, PyAny>) = h.extract()?;
+            Ok(HarmonicSpec {
+                order,
+                amplitude: dist_from(&amp)?,
+                angle: dist_from(&ang)?,
+            })
+        })
+        .collect()
+}
+
+fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
+    let get = |k: &str| -> PyResult<Dist> {
+        match d.get_item(k)? {
+            Some(v) => dist_from(&v),
+            None => Ok(Dist::Constant(0.0)),
+        }
+    };
+    Ok(Study {
+        unbalance_mass: get("unbalance_mass")?,
+        unbalance_angle: get("unbalance_angle")?,
+        counterbalance: match d.get_item("counterbalance")? {
+            Some(v) => v.extract()?,
+            None => false,
+        },
+        runout: harmonics_from(d, "runout")?,
+        rim_runout: harmonics_from(d, "rim_runout")?,
+        mounting_angle: get("mounting_angle")?,
+        stiffness: harmonics_from(d, "stiffness_variation")?,
+        tire_scatter: match d.get_item("tire_scatter")? {
+            Some(list) => list
+                .cast::<PyList>()?
+                .iter()
+                .map(|item| {
+                    let (name, dist): (String, Bound<'_, PyAny>) = item.extract()?;
+                    Ok((name, dist_from(&dist)?))
+                })
+                .collect::<PyResult<Vec<_>>>()?,
+            None => Vec::new(),
+        },
+    })
+}
+
+/// One Monte-Carlo batch: samples `start..stop` of `study` (a dict of distribution
+/// tuples) under `seed`, evaluated with the linearised model at each speed (m/s).
+/// Runs in a rayon pool of `threads` threads (default: all cores), GIL released.
+/// Returns a dict: index, inputs (n x m), input_names, and per speed s the arrays
+/// fz_pp[s], fx_pp[s] (n x K, harmonic peak-to-peak), fz_total_pp[s], fx_total_pp[s]
+/// (n) and error[s] (list of str or None).
+#[pyfunction]
+#[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
+    n_harmonics=10, method="linear", window=0.4, node_spacing=0.002, n_max=100,
+    tread_moment=true, tol=1e-10, max_iterations=50))]
+#[allow(clippy::too_many_arguments)]
+pub fn montecarlo_batch<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    load: f64,
+    speeds: Vec<f64>,
+    study: &Bound<'py, PyDict>,
+    seed: u64,
+    start: u64,
+    stop: u64,
+    threads: Option<usize>,
+    n_harmonics: usize,
+    method: &str,
+    window: f64,
+    node_spacing: f64,
+    n_max: usize,
+    tread_moment: bool,
+    tol: f64,
+    max_iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = tire_from_py(tire)?;
+    let st = study_from(study)?;
+    let time_stepping = match method {
+        "linear" => false,
+        "time" => true,
+        other => {
+            return Err(ParameterError::new_err(format!(
+                "parameter `method` = {other:?} is invalid: allowed 'linear' or 'time'"
+            )));
+        }
+    };
+    if stop < start {
+        return Err(ParameterError::new_err(format!(
+            "stop = {stop} must be >= start = {start}"
+        )));
+    }
+    if threads == Some(0) {
+        return Err(ParameterError::new_err(
+            "parameter `threads` = 0 is invalid: allowed >= 1",
+        ));
+    }
+    let opts = contact_options(
+        window,
+        node_spacing,
+        n_max,
+        tread_moment,
+        tol,
+        max_iterations,
+    );
+    let run = || -> tirering_core::Result<(Vec<String>, Vec<montecarlo::SampleResult>)> {
+        t.validate()?;
+        st.validate(n_harmonics)?;
+        for &v in &speeds {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(tirering_core::Error::invalid("speeds", v, "finite and > 0"));
+            }
+        }
+        if time_stepping {
+            if !st.tire_scatter.is_empty() {
+                return Err(tirering_core::Error::invalid(
+                    "method",
+                    0.0,
+                    "'linear' when tire parameters scatter",
+                ));
+            }
+            let setups = speeds
+                .iter()
+                .map(|&v| Setup::new(&t, load, v, &opts))
+                .collect::<tirering_core::Result<Vec<_>>>()?;
+            let ro = RollingOptions {
+                contact: opts,
+                n_harmonics,
+                ..RollingOptions::default()
+            };
+            return Ok((
+                st.input_names(),
+                montecarlo::run_batch_time(&st, &setups, &ro, seed, start, stop),
+            ));
+        }
+        if !st.tire_scatter.is_empty() {
+            let r = montecarlo::run_batch_scatter(
+                &st,
+                &t,
+                load,
+                &speeds,
+                n_harmonics,
+                &opts,
+                seed,
+                start,
+                stop,
+            );
+            return Ok((st.input_names(), r));
+        }
+        let models = linear_models(&t, load, &speeds, n_harmonics, &opts)?;
+        Ok((
+            st.input_names(),
+            montecarlo::run_batch(&st, &models, seed, start, stop),
+        ))
+    };
+    let (names, results) = py
+        .detach(|| -> tirering_core::Result<_> {
+            match threads {
+                Some(n) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| tirering_core::Error::invalid("threads", n as f64, e.to_string()))?
+                    .install(run),
+                None => run(),
+            }
+        })
+        .py()?;
+    let n = results.len();
+    let inputs: Vec<Vec<f64>> = results.iter().map(|r| r.inputs.clone()).collect();
+    let out = Out::new(py);
+    out.column("index", &results, |r| r.index)?
+        .matrix("inputs", &inputs, names.len())?
+        .set("input_names", names)?;
+    let k = n_harmonics;
+    for s in 0..speeds.len() {
+        let mut fz = vec![vec![f64::NAN; k]; n];
+        let mut fx = vec![vec![f64::NAN; k]; n];
+        let mut fzt = vec![f64::NAN; n];
+        let mut fxt = vec![f64::NAN; n];
+        let mut err: Vec<Option<String>> = vec![None; n];
+        for (i, r) in results.iter().enumerate() {
+            match &r.outputs[s] {
+                Ok(o) => {
+                    fz[i] = o.fz_pp.clone();
+                    fx[i] = o.fx_pp.clone();
+                    fzt[i] = o.fz_total_pp;
+                    fxt[i] = o.fx_total_pp;
+                }
+                Err(e) => err[i] = Some(e.clone()),
+            }
+        }
+        out.matrix(&format!("fz_pp[{s}]"), &fz, k)?
+            .matrix(&format!("fx_pp[{s}]"), &fx, k)?
+            .array(&format!("fz_total_pp[{s}]"), fzt)?
+            .array(&format!("fx_total_pp[{s}]"), fxt)?
+            .set(&format!("error[{s}]"), err)?;
+    }
+    Ok(out.into_dict())
+}
