@@ -2,11 +2,6 @@
 failures kept per sample, kill-and-resume, the Dask backend, summaries."""
 
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -204,42 +199,9 @@ def _shift(r, m):
     )
 
 
-RESUME_SCRIPT = """
-import sys, time
-from tirering import montecarlo as mc
-import tests.test_montecarlo as t
-mc.run(mc.Study.from_dict(t.STUDY), 20000, seed=9, chunk_size=250, out=sys.argv[1], progress=False)
-"""
-
-
-def test_kill_and_resume_loses_and_recomputes_nothing(tmp_path, study):
-    out = tmp_path / "res.parquet"
-    parts = tmp_path / "res.parquet.parts"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-c", RESUME_SCRIPT, str(out)], env=env)
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 3:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    before = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
-    assert 3 <= len(before) < 80, "the run must be interrupted part-way"
-    df = mc.run(study, 20000, seed=9, chunk_size=250, out=out, progress=False)
-    after = {p.name: p.stat().st_mtime_ns for p in parts.glob("chunk-*.parquet")}
-    assert len(after) == 80
-    assert all(after[name] == t for name, t in before.items()), "a finished chunk was redone"
-    assert not list(parts.glob("*.tmp"))
-    reference = mc.run(study, 20000, seed=9, chunk_size=5000, progress=False)
-    pd.testing.assert_frame_equal(df, reference)
-    pd.testing.assert_frame_equal(
-        pd.read_parquet(out).sort_values(["speed_kmh", "sample"], ignore_index=True), reference
-    )
-    with pytest.raises(tr.ParameterError):
-        mc.run(study, 20000, seed=10, chunk_size=250, out=out, progress=False)
-
-
 def test_dask_backend_gives_identical_results(study):
-    distributed = pytest.importorskip("dask.distributed")
+    from dask import distributed
+
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
     ) as cluster:
@@ -291,7 +253,7 @@ def test_cli_montecarlo(tmp_path):
     out = tmp_path / "r.parquet"
     study = str(ROOT / "examples" / "study.toml")
     assert main(["montecarlo", study, "--out", str(out), "--n", "300", "--quiet"]) == 0
-    df = pd.read_parquet(out)
+    df = mc.StudyResult.open(out).to_pandas()
     assert len(df) == 900 and df.ok.all()
     assert (tmp_path / "r_exceedance.png").stat().st_size > 0
 

@@ -681,8 +681,9 @@ def _montecarlo_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out",
         required=True,
-        metavar="FILE",
-        help="output .parquet (resumes from <out>.parts); required",
+        metavar="DIR",
+        help="output dataset: a folder (or URL) of Parquet parts, one per chunk and speed; "
+        "a run started again resumes it; required",
     )
     p.add_argument(
         "--n", type=_int("--n", 1, 10**9), default=10_000, help="number of samples (default: 10000)"
@@ -720,37 +721,37 @@ def montecarlo(args: argparse.Namespace) -> None:
 
     if not Path(args.study).is_file():
         raise CliError(f"study: no such file: {args.study}")
-    out = _writable("--out", args.out)
+    out = Path(args.out)
+    if "://" not in args.out and not out.parent.is_dir():
+        raise CliError(f"--out: folder does not exist: {out.parent}")
     study = mc.Study.from_toml(args.study)
-    df = mc.run(
+    result = mc.run(
         study,
         args.n,
         args.seed,
         chunk_size=args.chunk_size,
-        out=str(out),
+        out=args.out,
         threads=args.threads,
         progress=not args.quiet,
         backend="dask" if args.scheduler else "local",
         client=args.scheduler,
+        frame=False,
     )
-    columns = [
-        c
-        for c in study.output_columns()
-        if "h1" in c or c.endswith("s_pp") or c in ("fz_pp", "fx_pp")
-    ]
-    print("percentiles (N):")
-    _print_table(mc.percentiles(df, columns, q=(0.5, 0.9, 0.99)))
+    assert isinstance(result, mc.StudyResult)
+    columns = [c for c in study.output_columns() if "h1" in c or c in ("fz_pp", "fx_pp")]
+    print("percentiles (N; from the dataset, within 0.1 %):")
+    _print_table(mc.percentiles(result, columns, q=(0.5, 0.9, 0.99)))
     stem = out.with_suffix("")
     if study.limits:
-        ex = mc.exceedance(df, study.limits)
+        ex = mc.exceedance(result, study.limits)
         _print_table(ex)
         ex.to_csv(f"{stem}_exceedance.csv", index=False)
         fig = mc.exceedance_plot(ex)
         fig.savefig(f"{stem}_exceedance.png", dpi=120)
         first = next(iter(study.limits))
-        fig = mc.histogram(df, first, max(study.speeds_kmh), study.limits[first])
+        fig = mc.histogram(result, first, max(study.speeds_kmh), study.limits[first])
         fig.savefig(f"{stem}_histogram.png", dpi=120)
-    print(f"wrote {len(df)} rows to {out.resolve()}")
+    print(f"wrote {result.rows} rows ({result.bytes / 1e6:.1f} MB) to {result.path}")
 
 
 # ---------------------------------------------------------------- entry point

@@ -163,21 +163,26 @@ def crossover_vs_angle(
 # --- Monte-Carlo studies -------------------------------------------------------
 
 
-def histogram(df: pd.DataFrame, output: str, speed_kmh: float, limit: float | None = None):
-    """Histogram of one output at one speed (matplotlib Figure)."""
-    g = df[df.ok & (df.speed_kmh == speed_kmh)]
+def histogram(
+    source: Any, output: str, speed_kmh: float, limit: float | None = None, bins: int = 60
+) -> Figure:
+    """Histogram of one output at one speed (matplotlib Figure) from a study's DataFrame
+    or dataset (scanned, not loaded: :func:`tirering.montecarlo.histogram_counts`)."""
+    from .montecarlo.stats import histogram_counts
+
+    counts, edges = histogram_counts(source, output, speed_kmh, bins)
     fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
-    ax.hist(g[output], bins=60)
+    ax.stairs(counts, edges, fill=True)
     if limit is not None:
         ax.axvline(limit, color="C3", label=f"limit {limit:g} N")
         ax.legend()
     ax.set_xlabel(f"{output} (N)")
     ax.set_ylabel("samples")
-    ax.set_title(f"{output} at {speed_kmh:g} km/h ({len(g)} samples)")
+    ax.set_title(f"{output} at {speed_kmh:g} km/h ({int(counts.sum())} samples)")
     return fig
 
 
-def exceedance_plot(table: pd.DataFrame):
+def exceedance_plot(table: pd.DataFrame) -> Figure:
     """Exceedance probability against speed, one line per output/limit."""
     fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
     for (name, lim), g in table.groupby(["output", "limit"]):

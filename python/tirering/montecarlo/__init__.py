@@ -6,26 +6,37 @@ Samples are evaluated by the linearised frequency-domain model of the coupled ti
 (``linear`` in the core; validated against time stepping in ``docs/montecarlo.md``),
 in Rust batches with rayon, the GIL released. Sample i always draws from its own random
 stream seeded by (seed, i): results are identical for any thread count, chunk size or
-backend. With ``out=`` every chunk is written to Parquet as it completes, and a study
-started again continues from the chunks on disk.
+backend. With ``out=`` the study is a partitioned Parquet dataset written by whoever
+computes each chunk (:mod:`.dataset`), summarised without loading it whole
+(:mod:`.stats`, :mod:`.sketch`), and a study started again continues from the chunks
+on disk.
 
 Tire-parameter scatter (``[tire_scatter]``, e.g. ``k_u = {dist = "normal", mean = 0,
 sd = 0.05}``) multiplies a Tire field by 1 + draw per sample; each sample then needs its
 own coupled setup and linear model per speed (about 0.1–0.3 s), so such studies run at
 a few samples per second per core instead of tens of thousands.
 
-Rooms: :mod:`.study` (the schema), :mod:`.runner` (evaluation, checkpoint, backends),
-:mod:`.stats` (summaries); plots live in :mod:`tirering.plot`, match mounting and
-balancing in :mod:`tirering.assembly` (re-exported here).
+Rooms: :mod:`.study` (the schema), :mod:`.runner` (evaluation, backends),
+:mod:`.dataset` (the Parquet dataset, resume, :class:`StudyResult`), :mod:`.stats`
+(summaries), :mod:`.sketch` (the mergeable quantile sketch); plots live in
+:mod:`tirering.plot`, match mounting and balancing in :mod:`tirering.assembly`
+(re-exported here).
 """
 
 from ..assembly import balance, match_mounting, match_mounting_rfv
 from ..plot import exceedance_plot, histogram
-from .runner import evaluate_chunk, run
-from .stats import exceedance, percentiles, sensitivity
+from .dataset import StudyResult
+from .runner import FRAME_ROWS, evaluate_chunk, run
+from .sketch import QuantileSketch
+from .stats import exceedance, histogram_counts, percentiles, sensitivity, summarize
 from .study import OUTPUT_KINDS, STUDY_FIELDS, Study
 
 __all__ = [
+    "FRAME_ROWS",
+    "QuantileSketch",
+    "StudyResult",
+    "histogram_counts",
+    "summarize",
     "OUTPUT_KINDS",
     "STUDY_FIELDS",
     "Study",

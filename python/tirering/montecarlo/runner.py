@@ -1,9 +1,11 @@
 """Runner: evaluates a study chunk by chunk (Rust batches, rayon, the GIL released),
-locally or on a Dask cluster, with Parquet checkpoint and resume."""
+locally or on a Dask cluster; with ``out`` each chunk is written as a dataset part by
+whoever computed it (the Dask workers themselves), and a run started again resumes."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +16,13 @@ from tqdm import tqdm
 from .. import _tirering
 from ..errors import parameter_error
 from ..rolling import KMH
+from . import dataset
+from .dataset import RunInfo, StudyResult
 from .study import OUTPUT_KINDS, Study
+
+#: Below this many rows (samples x speeds) ``run(out=...)`` returns a DataFrame unless
+#: ``frame=False``; from it on, a :class:`StudyResult` unless ``frame=True``.
+FRAME_ROWS = 10**6
 
 
 def evaluate_chunk(
@@ -63,6 +71,37 @@ def _chunks(n: int, chunk_size: int) -> list[tuple[int, int, int]]:
     return [(i, a, min(a + chunk_size, n)) for i, a in enumerate(range(0, n, chunk_size))]
 
 
+@dataclass(frozen=True)
+class ChunkWritten:
+    """All a writer sends back for a chunk: where it is and what it holds."""
+
+    chunk: int
+    rows: int
+    bytes: int
+
+
+def write_chunk(
+    study: Study,
+    info: RunInfo,
+    out: str,
+    chunk: int,
+    start: int,
+    stop: int,
+    speeds_kmh: tuple[float, ...],
+    threads: int | None,
+) -> ChunkWritten:
+    """Evaluate samples ``start..stop`` and write their parts at ``speeds_kmh`` (the
+    speeds not yet on disk) into the dataset ``out``; runs where the work happens (a
+    Dask worker, or this process), so the rows never travel."""
+    df = evaluate_chunk(study, info.seed, start, stop, threads, info.method)
+    rows = size = 0
+    for v in speeds_kmh:
+        part = df[df.speed_kmh == v]
+        size += dataset.write_part(out, info, chunk, v, part)
+        rows += len(part)
+    return ChunkWritten(chunk, rows, size)
+
+
 def run(
     study: Study | Mapping[str, Any] | str | Path,
     n: int,
@@ -75,17 +114,26 @@ def run(
     threads: int | None = None,
     method: str = "linear",
     progress: bool = True,
-) -> pd.DataFrame:
+    frame: bool | None = None,
+) -> pd.DataFrame | StudyResult:
     """Run ``n`` samples of a study (a :class:`Study`, a dict, or a TOML path).
 
-    ``backend="local"`` evaluates chunk by chunk in this process (rayon, ``threads``);
-    ``backend="dask"`` sends one task per chunk to a ``dask.distributed`` cluster
-    (``client``: a Client or a scheduler address). With ``out`` (a ``.parquet`` path)
-    each chunk is written to ``<out>.parts/`` as it completes; a run started again with
-    the same study, seed, n and chunk size skips the chunks on disk (none is recomputed
-    or lost), and the parts are finally combined into ``out``. ``method="time"``
-    evaluates every sample by time stepping instead of the linearised solver (about a
-    second per sample and speed; for checking the fast solver on a population)."""
+    ``backend="local"`` evaluates chunk by chunk in this process (rayon, ``threads``; no
+    Dask import); ``backend="dask"`` sends one task per chunk to a ``dask.distributed``
+    cluster (``client``: a Client or a scheduler address). ``method="time"`` evaluates
+    every sample by time stepping instead of the linearised solver (about a second per
+    sample and speed; for checking the fast solver on a population).
+
+    Without ``out`` the rows are gathered into one DataFrame (sorted by speed and
+    sample). With ``out`` (a directory path, or a URL pyarrow or fsspec understands
+    that every worker can reach) each chunk is written as a partitioned Parquet dataset
+    (:mod:`tirering.montecarlo.dataset`) by whoever computed it: with Dask, the workers
+    write and send back only the chunk's row count and size. A run started again with
+    the same study, seed, n, chunk size and method computes only the chunks not fully
+    written; a part of another run, a foreign or a corrupt file is refused with a
+    ParameterError and nothing is overwritten. The result is then a
+    :class:`StudyResult` (path, rows, ``summary``, ``.to_pandas()``) when
+    ``frame=False`` or from :data:`FRAME_ROWS` rows on, else the DataFrame."""
     if not isinstance(study, Study):
         study = Study.from_toml(study) if isinstance(study, str | Path) else Study.from_dict(study)
     for name, v, lo in (("n", n, 1), ("chunk_size", chunk_size, 1), ("seed", seed, 0)):
@@ -97,60 +145,77 @@ def run(
         raise parameter_error("method", method, "'linear' or 'time'")
     if backend not in ("local", "dask"):
         raise parameter_error("backend", backend, "'local' or 'dask'")
-    chunks = _chunks(int(n), int(chunk_size))
-    parts: Path | None = None
-    done: set[int] = set()
-    if out is not None:
-        parts = Path(str(out) + ".parts")
-        parts.mkdir(parents=True, exist_ok=True)
-        fp = study.fingerprint(int(seed), int(n), int(chunk_size)) + method
-        marker = parts / "study.sha256"
-        if marker.exists() and marker.read_text().strip() != fp:
-            raise parameter_error(
-                "out",
-                str(out),
-                "a new path, or the same study, seed, n and chunk_size as the run that wrote it",
-            )
-        marker.write_text(fp)
-        done = {i for i, _, _ in chunks if (parts / f"chunk-{i:06d}.parquet").exists()}
-    todo = [c for c in chunks if c[0] not in done]
-    results: dict[int, pd.DataFrame] = {}
-
-    def keep(i: int, df: pd.DataFrame) -> None:
-        if parts is not None:
-            tmp = parts / f"chunk-{i:06d}.parquet.tmp"
-            df.to_parquet(tmp, index=False)
-            tmp.replace(parts / f"chunk-{i:06d}.parquet")  # atomic: a chunk is whole or absent
-        else:
-            results[i] = df
-
-    bar = tqdm(
-        total=len(chunks), initial=len(done), desc="monte carlo", unit="chunk", disable=not progress
-    )
-    if backend == "local":
-        for i, a, b in todo:
-            keep(i, evaluate_chunk(study, seed, a, b, threads, method))
-            bar.update()
-    else:
+    if frame is not None and not isinstance(frame, bool):
+        raise parameter_error("frame", frame, "True, False or None")
+    if out is None and frame is False:
+        raise parameter_error("frame", frame, "True or None without out= (rows stay in memory)")
+    n, seed, chunk_size = int(n), int(seed), int(chunk_size)
+    chunks = _chunks(n, chunk_size)
+    bar = tqdm(total=len(chunks), desc="monte carlo", unit="chunk", disable=not progress)
+    own = None
+    if backend == "dask":
         from dask.distributed import Client, as_completed
 
-        own = None
         if client is None or isinstance(client, str):
             own = client = Client(client) if isinstance(client, str) else Client()
-        futures = {
-            client.submit(evaluate_chunk, study, seed, a, b, threads, method, pure=False): i
-            for i, a, b in todo
-        }
-        for fut in as_completed(futures):
-            keep(futures[fut], fut.result())
-            bar.update()
+    try:
+        if out is None:
+            results: dict[int, pd.DataFrame] = {}
+            if backend == "local":
+                for i, a, b in chunks:
+                    results[i] = evaluate_chunk(study, seed, a, b, threads, method)
+                    bar.update()
+            else:
+                futures = {
+                    client.submit(evaluate_chunk, study, seed, a, b, threads, method, pure=False): i
+                    for i, a, b in chunks
+                }
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    bar.update()
+            df = pd.concat([results[i] for i, _, _ in chunks], ignore_index=True)
+            return df.sort_values(["speed_kmh", "sample"], ignore_index=True)
+        info = RunInfo(
+            fingerprint=study.fingerprint(seed, n, chunk_size) + method,
+            n=n,
+            seed=seed,
+            chunk_size=chunk_size,
+            method=method,
+            speeds_kmh=tuple(float(v) for v in study.speeds_kmh),
+            outputs=tuple(study.output_columns()),
+            limits=dict(study.limits),
+        )
+        target = str(out)
+        found = dataset.prepare(target, info)
+        todo = []
+        for i, a, b in chunks:
+            missing = tuple(v for v in info.speeds_kmh if (i, v) not in found)
+            if missing:
+                todo.append((i, a, b, missing))
+        bar.update(len(chunks) - len(todo))
+        if backend == "local":
+            for i, a, b, missing in todo:
+                write_chunk(study, info, target, i, a, b, missing, threads)
+                bar.update()
+        else:
+            writers = [
+                client.submit(
+                    write_chunk, study, info, target, i, a, b, missing, threads, pure=False
+                )
+                for i, a, b, missing in todo
+            ]
+            for fut in as_completed(writers):
+                written = fut.result()
+                if not isinstance(written, ChunkWritten):  # the rows never come back
+                    raise TypeError(f"a writer returned {type(written).__name__}")
+                fut.release()
+                bar.update()
+        dataset.remove_temporaries(target)
+    finally:
+        bar.close()
         if own is not None:
             own.close()
-    bar.close()
-    if parts is not None:
-        frames = [pd.read_parquet(parts / f"chunk-{i:06d}.parquet") for i, _, _ in chunks]
-        df = pd.concat(frames, ignore_index=True)
-        df.to_parquet(out, index=False)
-    else:
-        df = pd.concat([results[i] for i, _, _ in chunks], ignore_index=True)
-    return df.sort_values(["speed_kmh", "sample"], ignore_index=True)
+    result = StudyResult.open(target)
+    if frame or (frame is None and result.rows < FRAME_ROWS):
+        return result.to_pandas()
+    return result
