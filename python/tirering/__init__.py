@@ -11,6 +11,7 @@ Quick use::
 
 from .contact import ContactResult, load_deflection, solve_contact
 from .errors import ConvergenceError, ParameterError
+from .identify import Identification, identify, read_measurements
 from .modal import (
     flexibility_matrix,
     modal_block,
@@ -36,6 +37,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "FIELD_DOCS",
+    "Identification",
+    "identify",
+    "read_measurements",
     "Case",
     "Runout",
     "SimulationResult",

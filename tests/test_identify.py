@@ -1,0 +1,352 @@
+"""Identification of non-uniformity sources from force harmonics (SPEC §12)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import tirering as tr
+from tirering.identify import identify, read_measurements
+
+LOAD = 4000.0
+UNB = (0.015, 1.0)  # kg, rad
+RUN = (2e-4, 0.3)  # m, rad
+STIFF = (0.03, 2.0)  # 1, rad
+TRUTH = {
+    "unbalance": UNB[0] * np.exp(1j * UNB[1]),
+    "runout": RUN[0] * np.exp(1j * RUN[1]),
+    "stiffness_variation": STIFF[0] * np.exp(1j * STIFF[1]),
+}
+
+
+def _sources(sign: float = 1.0) -> dict:
+    """The test tire's sources; ``sign=-1`` mirrors every angle (SPEC §10)."""
+    return {
+        "unbalance": tr.Unbalance(UNB[0], sign * UNB[1]),
+        "runout": tr.Runout.harmonic(RUN[0], sign * RUN[1]),
+        "stiffness_variation": tr.StiffnessVariation.harmonic(STIFF[0], sign * STIFF[1]),
+    }
+
+
+def _linear_rows(tire, speeds, signals=("fz", "fx"), direction="forward", orders=(1,), **src):
+    """Measured harmonics computed independently of the identification: the fast solver
+    run on the true sources (the mirrored tire for reverse, Fx sign-flipped)."""
+    rows = []
+    for v in speeds:
+        h = tr.steady_harmonics(tire, v, LOAD, n_harmonics=max(orders), **src)
+        for s in signals:
+            t = h.harmonics(s)
+            for k in orders:
+                a = t.iloc[k - 1]
+                phase = a.phase
+                if direction == "reverse" and s in ("fx", "my"):
+                    phase = (phase + math.pi) % (2 * math.pi)
+                rows.append(
+                    {
+                        "speed_kmh": v,
+                        "signal": s,
+                        "order": k,
+                        "peak_to_peak": a.peak_to_peak,
+                        "phase": phase,
+                        "direction": direction,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def _phasor(res, source, order=1):
+    r = res.sources.set_index(["source", "order"]).loc[(source, order)]
+    return complex(r.real, r.imag), r
+
+
+# ---------------------------------------------------------------- (a) time stepping
+
+
+def test_round_trip_against_time_stepping(tire):
+    """Measurements from time stepping at 40/80/120 km/h (speed_sweep's wide table),
+    1 % / 0.01 rad noise: sources back within 2 sd, HSU forecast at 160 and 200 km/h
+    within its 2 sd and 5 % of time stepping."""
+    sweep = tr.speed_sweep(
+        tire, [40.0, 80.0, 120.0, 160.0, 200.0], LOAD, progress=False, **_sources()
+    )
+    long = read_measurements(sweep, orders=(1,))
+    long = long[long.signal != "my"].reset_index(drop=True)
+    low = long[long.speed_kmh <= 120].copy()
+    high = long[long.speed_kmh > 120].set_index(["speed_kmh", "signal"])
+    rng = np.random.default_rng(11)
+    rel, sd_phase = 0.01, 0.01
+    low["peak_to_peak"] *= 1 + rel * rng.standard_normal(len(low))
+    low["phase"] += sd_phase * rng.standard_normal(len(low))
+    low["sd_peak_to_peak"] = rel * low["peak_to_peak"]
+    low["sd_phase"] = sd_phase
+    res = identify(tire, low, load=LOAD)
+    assert res.identifiable and res.sd_source == "given"
+    for name, z in TRUTH.items():
+        est, row = _phasor(res, name)
+        assert abs(z.real - est.real) < 2 * row.sd_real, (name, z, est, row.sd_real)
+        assert abs(z.imag - est.imag) < 2 * row.sd_imag, (name, z, est, row.sd_imag)
+    # the unbalance (speed squared) and the run-out are well determined; the stiffness
+    # variation, nearly collinear with the run-out, carries the model error
+    for name, frac in (("unbalance", 0.05), ("runout", 0.25)):
+        row = _phasor(res, name)[1]
+        assert max(row.sd_real, row.sd_imag) < frac * abs(TRUTH[name]), (name, row)
+    pred = res.predict([160.0, 200.0]).set_index(["speed_kmh", "signal"])
+    for key, row in pred.iterrows():
+        truth = high.loc[key, "peak_to_peak"]
+        assert abs(row.peak_to_peak - truth) < 2 * row.sd_peak_to_peak, (key, row, truth)
+        assert abs(row.peak_to_peak / truth - 1) < 0.05
+        assert row.determined
+    # the forecast's phase too
+    for key, row in pred.iterrows():
+        d = (row.phase - high.loc[key, "phase"] + math.pi) % (2 * math.pi) - math.pi
+        assert abs(d) < 2 * row.sd_phase + 1e-12
+
+
+# ---------------------------------------------------------------- (b) calibration
+
+
+def test_reported_sd_is_calibrated(tire):
+    """Data from the linear model with known noise: each real component of each source
+    falls inside its reported 1 sd interval 68 +- 7 % of 200 draws."""
+    clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
+    rng = np.random.default_rng(2026)
+    rel, sd_phase = 0.02, 0.02
+    hits = {f"{n}.{p}": 0 for n in TRUTH for p in ("re", "im")}
+    n_draws = 200
+    for _ in range(n_draws):
+        m = clean.copy()
+        m["sd_peak_to_peak"] = rel * clean["peak_to_peak"]
+        m["sd_phase"] = sd_phase
+        m["peak_to_peak"] = clean["peak_to_peak"] + m["sd_peak_to_peak"] * rng.standard_normal(
+            len(m)
+        )
+        m["phase"] = clean["phase"] + sd_phase * rng.standard_normal(len(m))
+        res = identify(tire, m, load=LOAD, model_error=0.0)
+        for name, z in TRUTH.items():
+            est, row = _phasor(res, name)
+            hits[f"{name}.re"] += abs(est.real - z.real) < row.sd_real
+            hits[f"{name}.im"] += abs(est.imag - z.imag) < row.sd_imag
+    for key, h in hits.items():
+        assert 0.61 <= h / n_draws <= 0.75, (key, h / n_draws)
+
+
+# ---------------------------------------------------------------- exactness
+
+
+def test_noise_free_linear_data_recovered_exactly_orders_1_to_3(tire):
+    """Superposition check: linear-model data for three orders (run-out and stiffness at
+    every order, unbalance at order 1) come back to the true phasors."""
+    runout = tr.Runout.harmonics([(1, 2e-4, 0.3), (2, 1e-4, 1.1), (3, 5e-5, -0.4)])
+    stiff = tr.StiffnessVariation.harmonics([(1, 0.03, 2.0), (2, 0.02, 0.5), (3, 0.01, 2.5)])
+    unb = tr.Unbalance(0.02, 4.0)
+    m = _linear_rows(
+        tire,
+        [40.0, 100.0, 160.0],
+        orders=(1, 2, 3),
+        unbalance=unb,
+        runout=runout,
+        stiffness_variation=stiff,
+    )
+    res = identify(tire, m, load=LOAD, orders=(1, 2, 3))
+    assert res.identifiable
+    for k in (1, 2, 3):
+        z, _ = _phasor(res, "runout", k)
+        assert abs(z - complex(runout.cos[k], runout.sin[k])) < 1e-6 * abs(z)
+        z, _ = _phasor(res, "stiffness_variation", k)
+        assert abs(z - complex(stiff.cos[k], stiff.sin[k])) < 1e-6 * abs(z)
+    z, row = _phasor(res, "unbalance", 1)
+    assert abs(z - 0.02 * np.exp(4j)) < 1e-6
+    assert row.amplitude == pytest.approx(0.02, rel=1e-6)
+    assert row.angle == pytest.approx(4.0, abs=1e-6)
+    assert res.reference_mass == pytest.approx(0.02, rel=1e-3)
+    assert (res.residuals[["residual_real", "residual_imag"]].abs().to_numpy() < 1e-6).all()
+    assert not res.sources.select_dtypes("number").isna().any().any()
+    # the forecast equals the fast solver run on the true sources
+    direct = tr.steady_harmonics(
+        tire, 220.0, LOAD, n_harmonics=3, unbalance=unb, runout=runout, stiffness_variation=stiff
+    )
+    pred = res.predict([220.0], ("fz", "fx"))
+    for s in ("fz", "fx"):
+        t = direct.harmonics(s)
+        p = pred[pred.signal == s].set_index("order")
+        for k in (1, 2, 3):
+            assert p.loc[k, "peak_to_peak"] == pytest.approx(t.iloc[k - 1].peak_to_peak, rel=1e-6)
+
+
+def test_residual_noise_estimate_when_no_sd_columns(tire):
+    clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
+    rng = np.random.default_rng(5)
+    m = clean.copy()
+    m["peak_to_peak"] *= 1 + 0.02 * rng.standard_normal(len(m))
+    res = identify(tire, m, load=LOAD)
+    assert res.sd_source == "residuals" and res.dof == 6
+    assert res.noise_scale > 0
+    assert (res.sources["sd_real"] > 0).all()
+    exact = identify(tire, clean, load=LOAD)
+    assert exact.noise_scale < 1e-6 * clean["peak_to_peak"].max()
+
+
+# ---------------------------------------------------------------- known sources, mountings
+
+
+def test_known_runout_is_subtracted(tire):
+    src = _sources()
+    m = _linear_rows(tire, [30.0, 90.0], signals=("fz",), **src)
+    res = identify(tire, m, load=LOAD, known=src["runout"])
+    assert set(res.sources.source) == {"unbalance", "stiffness_variation"}
+    assert res.identifiable
+    for name in ("unbalance", "stiffness_variation"):
+        z, _ = _phasor(res, name)
+        assert abs(z - TRUTH[name]) < 1e-6 * abs(TRUTH[name])
+    # the Case form with the balancer's unbalance known too
+    case = tr.Case(unbalance=src["unbalance"], runout=src["runout"])
+    res = identify(tire, m, load=LOAD, known=case)
+    assert list(res.sources.source) == ["stiffness_variation"]
+    assert abs(_phasor(res, "stiffness_variation")[0] - TRUTH["stiffness_variation"]) < 1e-8
+
+
+def test_two_mountings_separate_tread_and_rim_runout(tire):
+    rim = tr.Runout.harmonic(1e-4, 2.5)
+    tread = tr.Runout.harmonic(*RUN)
+    frames = []
+    for mount in (0.0, 2.0):
+        f = _linear_rows(tire, [30.0, 90.0], runout=tread, rim_runout=rim, mounting_angle=mount)
+        f["mounting_angle"] = mount
+        frames.append(f)
+    res = identify(tire, pd.concat(frames), load=LOAD, unknown=("runout",))
+    assert res.identifiable
+    assert abs(_phasor(res, "runout")[0] - TRUTH["runout"]) < 1e-6 * RUN[0]
+    assert abs(_phasor(res, "rim_runout")[0] - 1e-4 * np.exp(2.5j)) < 1e-6 * 1e-4
+    # one mounting: the assembly run-out y + y_rim(theta + theta_m) at that mounting
+    one = identify(tire, frames[1], load=LOAD, unknown=("runout",))
+    assert list(one.sources.source) == ["runout"]
+    assembly = TRUTH["runout"] + 1e-4 * np.exp(2.5j) * np.exp(-1j * 2.0)
+    assert abs(_phasor(one, "runout")[0] - assembly) < 1e-6 * RUN[0]
+
+
+# ---------------------------------------------------------------- (c) rank deficiency
+
+
+def test_rfv_at_one_speed_is_reported_rank_deficient(tire):
+    m = _linear_rows(tire, [10.0], signals=("fz",), **_sources())
+    res = identify(tire, m, load=LOAD)
+    assert res.identifiable is False
+    groups = [set(g) for g in res.confounded]
+    assert any({"runout", "stiffness_variation", "unbalance"} <= g for g in groups)
+    assert not res.sources["identifiable"].any()
+    numeric = res.sources.select_dtypes("number").to_numpy()
+    assert np.isfinite(numeric).all()
+    assert res.singular_values[1].min() < 1e-8 * res.singular_values[1].max()
+    # a forecast at another speed depends on what the data did not see
+    pred = res.predict([100.0])
+    assert not pred["determined"].any()
+    assert np.isfinite(pred.select_dtypes("number").to_numpy()).all()
+    # with the unbalance known the data still cannot split run-out and stiffness
+    res = identify(tire, m, load=LOAD, unknown=("runout", "stiffness_variation"))
+    assert [set(g) for g in res.confounded] == [{"runout", "stiffness_variation"}]
+    assert res.confounded[0].order == 1
+
+
+# ---------------------------------------------------------------- (e) both directions
+
+
+def test_reverse_runs_separate_runout_from_stiffness(tire):
+    """RFV at one speed forward only: run-out and stiffness variation confounded; the
+    same speed run in both directions separates them (the patch's fore-aft asymmetry
+    turns their relative phase the other way in reverse)."""
+    fwd = _linear_rows(tire, [60.0], signals=("fz",), **_sources())
+    rev = _linear_rows(tire, [60.0], signals=("fz",), direction="reverse", **_sources(-1.0))
+    unknown = ("runout", "stiffness_variation")
+    known = _sources()["unbalance"]
+    one = identify(tire, fwd, load=LOAD, unknown=unknown, known=known)
+    assert not one.identifiable
+    both = identify(tire, pd.concat([fwd, rev]), load=LOAD, unknown=unknown, known=known)
+    assert both.identifiable
+    for name in unknown:
+        assert abs(_phasor(both, name)[0] - TRUTH[name]) < 1e-5 * abs(TRUTH[name])
+    # a reverse forecast of an identified tire is the forward one of the mirror image
+    pred = both.predict([150.0], direction="reverse").set_index("signal")
+    mirror = tr.steady_harmonics(
+        tire,
+        150.0,
+        LOAD,
+        runout=_sources(-1.0)["runout"],
+        stiffness_variation=_sources(-1.0)["stiffness_variation"],
+        unbalance=_sources(-1.0)["unbalance"],
+    )
+    for s, flip in (("fz", 0.0), ("fx", math.pi)):
+        h = mirror.harmonics(s).iloc[0]
+        assert pred.loc[s, "peak_to_peak"] == pytest.approx(h.peak_to_peak, rel=1e-6)
+        d = (pred.loc[s, "phase"] - h.phase - flip + math.pi) % (2 * math.pi) - math.pi
+        assert abs(d) < 1e-6
+
+
+# ---------------------------------------------------------------- (d) bad input
+
+
+@pytest.fixture(scope="module")
+def good(tire) -> pd.DataFrame:
+    return _linear_rows(tire, [40.0, 80.0], **_sources())
+
+
+@pytest.mark.parametrize(
+    ("change", "parameter"),
+    [
+        (lambda m: m.drop(columns="peak_to_peak"), "peak_to_peak"),
+        (lambda m: m.drop(columns="phase"), "phase"),
+        (lambda m: m.drop(columns="signal"), "signal"),
+        (lambda m: m.assign(phase_deg=np.rad2deg(m.phase)), "phase"),
+        (lambda m: m.assign(order=2), "order"),
+        (
+            lambda m: m.assign(peak_to_peak=np.where(m.index == 1, np.nan, m.peak_to_peak)),
+            "peak_to_peak",
+        ),
+        (lambda m: m.assign(speed_kmh=np.where(m.index == 0, 0.0, m.speed_kmh)), "speed_kmh"),
+        (lambda m: m.assign(speed_kmh=np.where(m.index == 0, 450.0, m.speed_kmh)), "speed_kmh"),
+        (lambda m: m.assign(speed_kmh=np.where(m.index == 0, -5.0, m.speed_kmh)), "speed_kmh"),
+        (lambda m: m.assign(signal="fy"), "signal"),
+        (lambda m: m.assign(direction="sideways"), "direction"),
+        (lambda m: m.assign(peak_to_peak=-m.peak_to_peak), "peak_to_peak"),
+        (lambda m: m.assign(sd_peak_to_peak=0.0), "sd_peak_to_peak"),
+        (lambda m: m.assign(sd_phase=np.nan), "sd_phase"),
+        (lambda m: m.iloc[:0], "measurements"),
+    ],
+)
+def test_bad_measurements_raise_parameter_error(tire, good, change, parameter):
+    with pytest.raises(tr.ParameterError) as e:
+        identify(tire, change(good.copy()), load=LOAD)
+    assert e.value.parameter == parameter
+
+
+def test_bad_arguments_raise_parameter_error(tire, good):
+    cases = [
+        ({"load": -1.0}, "load"),
+        ({"unknown": ("runout", "tread_wear")}, "unknown"),
+        ({"orders": (0,)}, "orders"),
+        ({"model_error": -0.1}, "model_error"),
+        ({"known": 3.0}, "known"),
+    ]
+    for kw, name in cases:
+        args = {"load": LOAD, **kw}
+        with pytest.raises(tr.ParameterError) as e:
+            identify(tire, good, **args)
+        assert e.value.parameter == name
+    res = identify(tire, good, load=LOAD)
+    with pytest.raises(tr.ParameterError) as e:
+        res.predict([100.0, 500.0])
+    assert e.value.parameter == "speeds_kmh"
+    with pytest.raises(tr.ParameterError) as e:
+        res.predict([100.0], direction="backward")
+    assert e.value.parameter == "direction"
+
+
+def test_phase_in_degrees_and_csv(tire, good, tmp_path):
+    deg = good.drop(columns="phase").assign(phase_deg=np.rad2deg(good.phase))
+    path = tmp_path / "m.csv"
+    deg.to_csv(path, index=False)
+    a = identify(tire, good, load=LOAD)
+    b = identify(tire, path, load=LOAD)
+    np.testing.assert_allclose(a.sources["real"], b.sources["real"], rtol=1e-9)
