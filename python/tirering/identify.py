@@ -205,18 +205,20 @@ def _force_scale(m: pd.DataFrame, mag: np.ndarray) -> np.ndarray:
     """Per row, the largest harmonic magnitude of the same kind (forces fz/fx, or the
     moment my) at the same speed, order, direction and mounting: the scale of the
     fast solver's model error."""
-    kind = np.where(m["signal"].to_numpy() == "my", "my", "force")
-    keys = pd.DataFrame(
-        {
-            "v": m["speed_kmh"].to_numpy(),
-            "k": m["order"].to_numpy(),
-            "d": m["direction"].to_numpy(),
-            "t": m["mounting_angle"].to_numpy(),
-            "kind": kind,
-            "mag": mag,
-        }
+    keys = list(
+        zip(
+            m["speed_kmh"].to_numpy(),
+            m["order"].to_numpy(),
+            m["direction"].to_numpy(),
+            m["mounting_angle"].to_numpy(),
+            m["signal"].to_numpy() == "my",
+            strict=True,
+        )
     )
-    return np.asarray(keys.groupby(["v", "k", "d", "t", "kind"])["mag"].transform("max"))
+    top: dict[tuple, float] = {}
+    for key, v in zip(keys, mag, strict=True):
+        top[key] = max(top.get(key, 0.0), float(v))
+    return np.array([top[key] for key in keys])
 
 
 def _covariances(m: pd.DataFrame) -> np.ndarray | None:
@@ -349,14 +351,15 @@ class _Model:
         self._cache[key] = cols
         return cols
 
-    def prewarm(self, speeds: Iterable[float]) -> None:
-        """Build the per-speed linear models in parallel (the binding releases the GIL)."""
-        todo = sorted({float(v) for v in speeds})
+    def prewarm(self, speeds: Iterable[float], m_ref: float) -> None:
+        """Build the per-speed linear models and unit responses in parallel threads (the
+        binding releases the GIL while it builds)."""
+        todo = sorted({float(v) for v in speeds} - {v for v, m in self._cache if m == m_ref})
         if len(todo) < 2:
             return
         workers = min(len(todo), os.cpu_count() or 1)
         with ThreadPoolExecutor(max_workers=workers) as ex:
-            list(ex.map(lambda v: self._call(v, Case()), todo))
+            list(ex.map(lambda v: self.columns(v, m_ref), todo))
 
 
 def _block(
@@ -555,7 +558,7 @@ class Identification:
             if mounting_angle is None
             else require_real("mounting_angle", mounting_angle, "finite (rad)")
         )
-        self._model.prewarm(speeds)
+        self._model.prewarm(speeds, self.reference_mass)
         rows = []
         for v in speeds:
             cols = self._model.columns(v, self.reference_mass)
@@ -638,7 +641,6 @@ def _unknowns(unknown: Sequence[str], order: int, separate_rim: bool, known_keys
 
 
 def _solve_order(
-    rows: pd.DataFrame,
     cov: np.ndarray | None,
     blocks: list[np.ndarray],
     y: np.ndarray,
@@ -647,16 +649,16 @@ def _solve_order(
     """Weighted real least squares of one order. Returns the solution, its covariance
     (before any residual scaling), the null-space basis (unscaled variables) and the
     singular values of the scaled design matrix."""
-    n = len(rows)
+    n = len(blocks)
     p = 2 * len(names)
     a = np.vstack(blocks) if blocks else np.zeros((2 * n, p))
-    w = np.zeros((2 * n, 2 * n))
-    for i in range(n):
-        if cov is None:
-            w[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = np.eye(2)
-        else:
-            lc = np.linalg.cholesky(cov[i])
-            w[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = np.linalg.inv(lc)
+    if cov is None:
+        w = np.eye(2 * n)
+    else:  # block-diagonal whitening L^-1 with cov = L L^T per measured harmonic
+        w = np.zeros((2 * n, 2 * n))
+        inv = np.linalg.inv(np.linalg.cholesky(cov))
+        for i in range(n):
+            w[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = inv[i]
     aw, yw = w @ a, w @ y
     norms = np.linalg.norm(aw, axis=0)
     d = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
@@ -683,7 +685,7 @@ def _solve_order(
         "rss": float(resid_w @ resid_w),
         "resid": y - a @ x,
         "n_eq": 2 * n,
-        "cond": float(smax / sv_full.min()) if p and sv_full.min() > 0 else 1e300,
+        "cond": float(smax / sv_full.min()) if p and sv_full.min() > 0 else math.inf,
     }
 
 
@@ -777,21 +779,26 @@ def identify(
     separate_rim = len(mounts) > 1
     mounting = float(mounts[0]) if len(mounts) == 1 else 0.0
     model = _Model(tire, load, orders, drum_radius, counterbalance or known_cb)
-    model.prewarm(m["speed_kmh"].to_numpy())
     m_known = abs(known_z.get(("unbalance", 1), 0j))
+    model.prewarm(m["speed_kmh"].to_numpy(), m_known)
     m_ref = m_known
+
+    speed_arr = m["speed_kmh"].to_numpy()
+    signal_arr = m["signal"].to_numpy()
+    order_arr = m["order"].to_numpy()
+    dir_arr = m["direction"].to_numpy()
+    mount_arr = m["mounting_angle"].to_numpy()
 
     def solve(m_ref: float) -> tuple[dict[int, dict[str, Any]], dict[int, list[str]]]:
         sols, names_k = {}, {}
         for oi, k in enumerate(orders):
-            sel = np.flatnonzero(m["order"].to_numpy() == k)
+            sel = np.flatnonzero(order_arr == k)
             names = _unknowns(unknown, k, separate_rim, set(known_z))
             names_k[k] = names
             blocks, ys = [], []
             for i in sel:
-                r = m.iloc[i]
-                cols = model.columns(float(r["speed_kmh"]), m_ref)
-                args = (r["signal"], oi, k, r["direction"], float(r["mounting_angle"]))
+                cols = model.columns(float(speed_arr[i]), m_ref)
+                args = (str(signal_arr[i]), oi, k, str(dir_arr[i]), float(mount_arr[i]))
                 yk = np.array([meas_c[i].real, meas_c[i].imag])
                 for (src, kk), z in known_z.items():
                     if kk == k:
@@ -803,7 +810,6 @@ def identify(
                     else np.zeros((2, 0))
                 )
             sols[k] = _solve_order(
-                m.iloc[sel],
                 None if cov is None else cov[sel],
                 blocks,
                 np.concatenate(ys) if ys else np.zeros(0),
@@ -921,7 +927,7 @@ def identify(
         sources=sources,
         identifiable=not confounded,
         confounded=confounded,
-        condition_number=float(min(cond, 1e300)),
+        condition_number=float(cond),
         singular_values={k: sols[k]["sv"] for k in orders},
         residuals=pd.concat(resid_rows, ignore_index=True),
         measurements=m,

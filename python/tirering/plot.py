@@ -193,3 +193,56 @@ def exceedance_plot(table: pd.DataFrame) -> Figure:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     return fig
+
+
+# --- Identification and high-speed forecast -------------------------------------
+
+
+def uniformity_forecast(
+    forecast: pd.DataFrame,
+    measured: pd.DataFrame | None = None,
+    *,
+    order: int = 1,
+    signals: Sequence[str] = ("fz", "fx"),
+    direction: str = "forward",
+    title: str | None = None,
+) -> Figure:
+    """Predicted harmonic ``order`` of RFV (fz) and TFV (fx), peak-to-peak against speed,
+    with its +-2 sd band (from :meth:`tirering.Identification.predict`) and the
+    measured points (the identification's ``measurements``)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
+    names = {"fz": "RFV (Fz)", "fx": "TFV (Fx)", "my": "My"}
+    for i, s in enumerate(signals):
+        g = forecast[
+            (forecast.signal == s) & (forecast.order == order) & (forecast.direction == direction)
+        ].sort_values("speed_kmh")
+        if g.empty:
+            continue
+        color = f"C{i}"
+        pp, sd = g.peak_to_peak.to_numpy(), g.sd_peak_to_peak.to_numpy()
+        ax.plot(g.speed_kmh, pp, "-", color=color, label=f"{names[s]} H{order} forecast")
+        ax.fill_between(
+            g.speed_kmh, np.maximum(pp - 2 * sd, 0.0), pp + 2 * sd, color=color, alpha=0.2
+        )
+        if measured is not None:
+            m = measured[
+                (measured.signal == s)
+                & (measured.order == order)
+                & (measured.get("direction", direction) == direction)
+            ]
+            if not m.empty:
+                err = 2 * m.sd_peak_to_peak if "sd_peak_to_peak" in m else None
+                ax.errorbar(
+                    m.speed_kmh,
+                    m.peak_to_peak,
+                    yerr=err,
+                    fmt="o",
+                    color=color,
+                    label=f"{names[s]} H{order} measured",
+                )
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel(f"H{order} peak-to-peak (N)")
+    ax.set_title(title or f"High-speed uniformity forecast, H{order}, band +-2 sd ({direction})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig

@@ -1,0 +1,171 @@
+"""Figures and tables of docs/identify.md (run: python docs/identify_example.py).
+
+1. What each measurement set can separate: the rank test and the 1-sigma spread of each
+   source for the paper's tire, from the identification itself (data from the fast
+   solver, 1 % / 0.01 rad measurement noise, no model error).
+2. A worked LSU -> HSU forecast: "measurements" by time stepping at 7 (LSU, 60 rpm),
+   60 and 100 km/h with 1 % noise, forecast 20..240 km/h, checked against time
+   stepping at 140, 180 and 220 km/h.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import tirering as tr
+from tirering.plot import uniformity_forecast
+
+HERE = Path(__file__).parent
+LOAD = 4000.0
+SRC = {
+    "unbalance": tr.Unbalance(0.015, 1.0),
+    "runout": tr.Runout.harmonic(2e-4, 0.3),
+    "stiffness_variation": tr.StiffnessVariation.harmonic(0.03, 2.0),
+}
+MIRROR = {
+    "unbalance": tr.Unbalance(0.015, -1.0),
+    "runout": tr.Runout.harmonic(2e-4, -0.3),
+    "stiffness_variation": tr.StiffnessVariation.harmonic(0.03, -2.0),
+}
+TRUE = {"unbalance": 0.015, "runout": 2e-4, "stiffness_variation": 0.03}
+
+
+def rows(tire, speeds, signals, direction="forward"):
+    src = SRC if direction == "forward" else MIRROR
+    out = []
+    for v in speeds:
+        h = tr.steady_harmonics(tire, v, LOAD, **src)
+        for s in signals:
+            a = h.harmonics(s).iloc[0]
+            flip = math.pi if (direction == "reverse" and s == "fx") else 0.0
+            out.append(
+                {
+                    "speed_kmh": v,
+                    "signal": s,
+                    "order": 1,
+                    "direction": direction,
+                    "peak_to_peak": a.peak_to_peak,
+                    "phase": (a.phase + flip) % (2 * math.pi),
+                    "sd_peak_to_peak": 0.01 * a.peak_to_peak,
+                    "sd_phase": 0.01,
+                }
+            )
+    return out
+
+
+def separation_table(tire) -> str:
+    sets = [
+        ("RFV at 7 km/h (LSU)", [7.0], ("fz",), ("forward",), None),
+        ("RFV at 7 km/h + laser run-out", [7.0], ("fz",), ("forward",), "runout"),
+        ("RFV at 7 km/h + run-out + balancer", [7.0], ("fz",), ("forward",), "both"),
+        ("RFV at 7 km/h, both directions", [7.0], ("fz",), ("forward", "reverse"), None),
+        (
+            "RFV at 7 km/h, both directions + balancer",
+            [7.0],
+            ("fz",),
+            ("forward", "reverse"),
+            "unbalance",
+        ),
+        ("RFV + TFV at 7 km/h", [7.0], ("fz", "fx"), ("forward",), None),
+        ("RFV at 40/80/120 km/h", [40.0, 80.0, 120.0], ("fz",), ("forward",), None),
+        ("RFV + TFV at 40/80/120 km/h", [40.0, 80.0, 120.0], ("fz", "fx"), ("forward",), None),
+        (
+            "RFV + TFV at 40/80/120 + run-out",
+            [40.0, 80.0, 120.0],
+            ("fz", "fx"),
+            ("forward",),
+            "runout",
+        ),
+        (
+            "RFV + TFV at 40/80/120, both dirs",
+            [40.0, 80.0, 120.0],
+            ("fz", "fx"),
+            ("forward", "reverse"),
+            None,
+        ),
+    ]
+    lines = [
+        "| measurement set | identifiable | condition | confounded | sd unbalance | sd run-out"
+        " | sd stiffness |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, speeds, signals, dirs, known in sets:
+        data = pd.DataFrame([r for d in dirs for r in rows(tire, speeds, signals, d)])
+        k = None
+        if known == "runout":
+            k = SRC["runout"]
+        elif known == "unbalance":
+            k = SRC["unbalance"]
+        elif known == "both":
+            k = [SRC["runout"], SRC["unbalance"]]
+        res = tr.identify(tire, data, load=LOAD, known=k, model_error=0.0)
+        cells = []
+        for name in ("unbalance", "runout", "stiffness_variation"):
+            r = res.sources[res.sources.source == name]
+            if r.empty:
+                cells.append("known")
+            elif not bool(r.identifiable.iloc[0]):
+                cells.append("—")
+            else:
+                sd = max(r.sd_real.iloc[0], r.sd_imag.iloc[0]) / TRUE[name]
+                cells.append(f"{100 * sd:.3g} %")
+        conf = "; ".join(" ~ ".join(g) for g in res.confounded) or "none"
+        lines.append(
+            f"| {label} | {res.identifiable} | {res.condition_number:.3g} | {conf} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def worked_example(tire) -> str:
+    speeds = [7.0, 60.0, 100.0]
+    check = [140.0, 180.0, 220.0]
+    sweep = tr.speed_sweep(tire, speeds + check, LOAD, progress=False, **SRC)
+    long = tr.read_measurements(sweep)
+    long = long[long.signal != "my"].reset_index(drop=True)
+    meas = long[long.speed_kmh.isin(speeds)].copy()
+    rng = np.random.default_rng(1)
+    meas["peak_to_peak"] *= 1 + 0.01 * rng.standard_normal(len(meas))
+    meas["phase"] += 0.01 * rng.standard_normal(len(meas))
+    meas["sd_peak_to_peak"] = 0.01 * meas["peak_to_peak"]
+    meas["sd_phase"] = 0.01
+    res = tr.identify(tire, meas, load=LOAD)
+    fc = res.predict(np.arange(20.0, 241.0, 20.0))
+    fig = uniformity_forecast(fc, res.measurements)
+    ts = long[long.speed_kmh.isin(check)]
+    ax = fig.axes[0]
+    for i, s in enumerate(("fz", "fx")):
+        g = ts[ts.signal == s]
+        ax.plot(g.speed_kmh, g.peak_to_peak, "x", color=f"C{i}", ms=9, label=f"{s} time stepping")
+    ax.legend(fontsize=8)
+    fig.savefig(HERE / "fig_identify_forecast.png", dpi=120)
+    out = [res.report(), "", "forecast vs time stepping:"]
+    p = res.predict(check).set_index(["speed_kmh", "signal"])
+    for _, r in ts.iterrows():
+        f = p.loc[(r.speed_kmh, r.signal)]
+        out.append(
+            f"{r.signal} {r.speed_kmh:.0f} km/h: forecast {f.peak_to_peak:.2f} +- "
+            f"{f.sd_peak_to_peak:.2f} N, time stepping {r.peak_to_peak:.2f} N "
+            f"({100 * (f.peak_to_peak / r.peak_to_peak - 1):+.2f} %, "
+            f"{(f.peak_to_peak - r.peak_to_peak) / f.sd_peak_to_peak:+.2f} sd)"
+        )
+    out += ["", "sd of the forecast vs speed (N, peak-to-peak):"]
+    for v, g in fc.groupby("speed_kmh"):
+        d = g.set_index("signal")
+        out.append(
+            f"{v:5.0f} km/h  fz {d.loc['fz', 'peak_to_peak']:7.2f} +- {d.loc['fz', 'sd_peak_to_peak']:5.2f}"
+            f"   fx {d.loc['fx', 'peak_to_peak']:7.2f} +- {d.loc['fx', 'sd_peak_to_peak']:5.2f}"
+        )
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    tire = tr.Tire.paper_205_55r16()
+    print(separation_table(tire))
+    print()
+    print(worked_example(tire))
