@@ -157,10 +157,11 @@ def worked_example(tire) -> str:
     out += ["", "sd of the forecast vs speed (N, peak-to-peak):"]
     for v, g in fc.groupby("speed_kmh"):
         d = g.set_index("signal")
-        out.append(
-            f"{v:5.0f} km/h  fz {d.loc['fz', 'peak_to_peak']:7.2f} +- {d.loc['fz', 'sd_peak_to_peak']:5.2f}"
-            f"   fx {d.loc['fx', 'peak_to_peak']:7.2f} +- {d.loc['fx', 'sd_peak_to_peak']:5.2f}"
-        )
+        cells = [
+            f"{s} {d.loc[s, 'peak_to_peak']:7.2f} +- {d.loc[s, 'sd_peak_to_peak']:5.2f}"
+            for s in ("fz", "fx")
+        ]
+        out.append(f"{v:5.0f} km/h  " + "   ".join(cells))
     return "\n".join(out)
 
 

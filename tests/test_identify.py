@@ -350,3 +350,75 @@ def test_phase_in_degrees_and_csv(tire, good, tmp_path):
     a = identify(tire, good, load=LOAD)
     b = identify(tire, path, load=LOAD)
     np.testing.assert_allclose(a.sources["real"], b.sources["real"], rtol=1e-9)
+
+
+# ---------------------------------------------------------------- CLI
+
+
+def test_cli_identify_writes_forecast_and_plot(tire, tmp_path, capsys):
+    from tirering.cli import main
+
+    src = _sources()
+    m = _linear_rows(tire, [40.0, 80.0, 120.0], **src)
+    m["sd_peak_to_peak"] = 0.01 * m["peak_to_peak"]
+    m["sd_phase"] = 0.01
+    meas = tmp_path / "measurements.csv"
+    m.drop(columns="phase").assign(phase_deg=np.rad2deg(m.phase)).to_csv(meas, index=False)
+    theta = np.arange(72) * 5.0
+    runout = tmp_path / "runout.csv"
+    pd.DataFrame({"angle_deg": theta, "runout_m": src["runout"](np.deg2rad(theta))}).to_csv(
+        runout, index=False
+    )
+    out, png = tmp_path / "forecast.csv", tmp_path / "forecast.png"
+    argv = [
+        "identify",
+        str(meas),
+        "--known-runout",
+        str(runout),
+        "--predict",
+        "20:240:20",
+        "--out",
+        str(out),
+        "--plot",
+        str(png),
+    ]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "identifiable: True" in text and "stiffness_variation" in text
+    fc = pd.read_csv(out)
+    assert sorted(fc.speed_kmh.unique()) == pytest.approx(np.arange(20.0, 241.0, 20.0))
+    assert png.stat().st_size > 10_000
+    # the same as the API with the run-out known
+    res = identify(tire, m, load=LOAD, known=tr.Runout.from_csv(runout))
+    ref = res.predict(np.arange(20.0, 241.0, 20.0))
+    np.testing.assert_allclose(fc.peak_to_peak, ref.peak_to_peak, rtol=1e-9)
+    np.testing.assert_allclose(fc.sd_peak_to_peak, ref.sd_peak_to_peak, rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--predict", "240:20:20"], "--predict"),
+        (["--predict", "20:500:20"], "--predict"),
+        (["--unknown", "runout,wear"], "--unknown"),
+        (["--known-runout", "nope.csv"], "--known-runout"),
+    ],
+)
+def test_cli_identify_mistakes_exit_2_with_one_line(tire, tmp_path, capsys, good, extra, needle):
+    from tirering.cli import main
+
+    meas = tmp_path / "m.csv"
+    good.to_csv(meas, index=False)
+    assert main(["identify", str(meas), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tirering: error:") and needle in err[0]
+
+
+def test_cli_identify_bad_column_is_a_parameter_error(tmp_path, capsys, good):
+    from tirering.cli import main
+
+    meas = tmp_path / "m.csv"
+    good.assign(speed_kmh=500.0).to_csv(meas, index=False)
+    assert main(["identify", str(meas)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tirering: error: ParameterError") and "speed_kmh" in err

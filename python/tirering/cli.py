@@ -754,6 +754,191 @@ def montecarlo(args: argparse.Namespace) -> None:
     print(f"wrote {result.rows} rows ({result.bytes / 1e6:.1f} MB) to {result.path}")
 
 
+def _speed_range(text: str) -> tuple[float, ...]:
+    """``START:STOP:STEP`` (km/h, STOP included) or a comma-separated list of speeds."""
+    if ":" not in text:
+        return _speeds(text)
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise CliError(f"--predict: not START:STOP:STEP in km/h: {text!r}")
+    start, stop = (_speed_kmh("--predict", allow_zero=False)(t) for t in parts[:2])
+    step = _real("--predict", "km/h (step)", 0.0)(parts[2])
+    if stop < start:
+        raise CliError(f"--predict: STOP {stop:g} is below START {start:g}")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > 1000:
+        raise CliError(f"--predict: {n} speeds; allowed at most 1000")
+    return tuple(start + i * step for i in range(n))
+
+
+def _names(flag: str, allowed: Sequence[str]) -> Callable[[str], tuple[str, ...]]:
+    def parse(text: str) -> tuple[str, ...]:
+        items = tuple(t.strip() for t in text.split(",") if t.strip())
+        bad = [t for t in items if t not in allowed]
+        if not items or bad:
+            raise CliError(f"{flag}: {bad[0] if bad else text!r} is not among {', '.join(allowed)}")
+        return items
+
+    return parse
+
+
+def _orders(text: str) -> tuple[int, ...]:
+    parse = _int("--orders", 1, 50)
+    return tuple(parse(t.strip()) for t in text.split(","))
+
+
+def _identify_options(p: argparse.ArgumentParser) -> None:
+    from .identify import SOURCES
+
+    p.add_argument(
+        "measurements",
+        help="CSV of measured harmonics: speed_kmh, signal (fz|fx|my), order, peak_to_peak (N),"
+        " phase (rad) or phase_deg; optional direction, sd_peak_to_peak, sd_phase[_deg],"
+        " mounting_angle[_deg] (or the wide table of a speed sweep)",
+    )
+    p.add_argument(
+        "--known-runout",
+        metavar="FILE",
+        help="measured tread/assembly run-out: CSV of angle (deg) and run-out (m) (default: none)",
+    )
+    p.add_argument(
+        "--known-rim-runout",
+        metavar="FILE",
+        help="measured rim run-out: CSV of rim angle (deg) and run-out (m) (default: none)",
+    )
+    p.add_argument(
+        "--known-unbalance-kg",
+        type=_real("--known-unbalance-kg", "kg", 0.0, units.UNBALANCE_MASS_MAX, low_inclusive=True),
+        help="a balancer's unbalance mass, kg (default: unknown)",
+    )
+    p.add_argument(
+        "--known-unbalance-angle-deg",
+        type=_real("--known-unbalance-angle-deg", "deg"),
+        default=0.0,
+        help="material angle of the known unbalance, deg (default: 0)",
+    )
+    p.add_argument(
+        "--unknown",
+        type=_names("--unknown", SOURCES),
+        default=("unbalance", "runout", "stiffness_variation"),
+        metavar="S1,S2,...",
+        help=f"sources to identify, among {', '.join(SOURCES)}"
+        " (default: unbalance,runout,stiffness_variation)",
+    )
+    p.add_argument(
+        "--orders",
+        type=_orders,
+        default=None,
+        metavar="K1,K2,...",
+        help="harmonic orders to identify (default: every order in the measurements)",
+    )
+    p.add_argument(
+        "--counterbalance",
+        action="store_true",
+        help="the unknown unbalance has a rim counterweight opposite it (default: off)",
+    )
+    p.add_argument(
+        "--model-error",
+        type=_real("--model-error", "(relative)", 0.0, 1.0, low_inclusive=True),
+        default=0.005,
+        help="fast-solver model error, a fraction of the force scale (default: 0.005)",
+    )
+    p.add_argument(
+        "--predict",
+        type=_speed_range,
+        default=None,
+        metavar="START:STOP:STEP",
+        help="forecast speeds, km/h, e.g. 20:240:20 or 100,150,200"
+        " (default: 20:240:20 when --out or --plot is given)",
+    )
+    p.add_argument("--out", metavar="FILE", help="write the forecast to this CSV (default: none)")
+    p.add_argument(
+        "--sources", metavar="FILE", help="write the sources table to this CSV (default: none)"
+    )
+    p.add_argument(
+        "--plot", metavar="FILE", help="figure of the H1 RFV/TFV forecast, PNG (default: none)"
+    )
+
+
+@command(
+    "identify",
+    "identify non-uniformity sources from measured force harmonics and forecast HSU",
+    _identify_options,
+    add_tire,
+    add_load,
+)
+def identify_command(args: argparse.Namespace) -> None:
+    from .identify import identify, read_measurements
+    from .plot import uniformity_forecast
+
+    outs = {
+        f: _writable(f"--{f}", getattr(args, f))
+        for f in ("out", "sources", "plot")
+        if getattr(args, f) is not None
+    }
+    if not Path(args.measurements).is_file():
+        raise CliError(f"measurements: no such file: {args.measurements}")
+    tire = load_tire(args.tire)
+    try:
+        table = pd.read_csv(args.measurements)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
+        raise CliError(f"measurements: cannot read {args.measurements}: {e}") from None
+    orders = args.orders
+    if orders is None:
+        if "order" in table.columns:
+            orders = tuple(
+                sorted({int(k) for k in pd.to_numeric(table["order"], "coerce").dropna()})
+            )
+        else:
+            orders = (1,)
+        orders = orders or (1,)
+    known: list[Any] = []
+    for flag, key in (
+        ("--known-runout", "known_runout"),
+        ("--known-rim-runout", "known_rim_runout"),
+    ):
+        path = getattr(args, key)
+        if path is None:
+            continue
+        if not Path(path).is_file():
+            raise CliError(f"{flag}: no such file: {path}")
+        r = Runout.from_csv(path)
+        known.append(r if key == "known_runout" else Case(rim_runout=r))
+    if args.known_unbalance_kg is not None:
+        known.append(Unbalance(args.known_unbalance_kg, angle_deg=args.known_unbalance_angle_deg))
+    measured = read_measurements(table, orders)
+    res = identify(
+        tire,
+        measured,
+        load=args.load,
+        known=known or None,
+        unknown=args.unknown,
+        orders=orders,
+        counterbalance=args.counterbalance,
+        model_error=args.model_error,
+    )
+    print(f"identification for {tire.name}, {args.load:g} N, orders {', '.join(map(str, orders))}")
+    print(res.report())
+    speeds = args.predict
+    if speeds is None and ("out" in outs or "plot" in outs):
+        speeds = _speed_range("20:240:20")
+    if "sources" in outs:
+        res.sources.to_csv(outs["sources"], index=False)
+        print(f"wrote {len(res.sources)} sources to {outs['sources'].resolve()}")
+    if speeds is None:
+        return
+    fc = res.predict(speeds)
+    print("forecast (peak-to-peak and its sd in N, phase in rad):")
+    _print_table(fc)
+    if "out" in outs:
+        fc.to_csv(outs["out"], index=False)
+        print(f"wrote {len(fc)} rows to {outs['out'].resolve()}")
+    if "plot" in outs:
+        fig = uniformity_forecast(fc, res.measurements)
+        fig.savefig(outs["plot"], dpi=120)
+        print(f"wrote {outs['plot'].resolve()}")
+
+
 # ---------------------------------------------------------------- entry point
 
 

@@ -43,6 +43,7 @@ from .errors import parameter_error, require_real
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .rolling import Case, steady_harmonics
 from .tire import Tire
+from .units import SPEED_KMH_MAX, speed_kmh
 
 #: Sources that can be identified, with their unit and the orders they act at.
 SOURCES = ("unbalance", "runout", "rim_runout", "stiffness_variation")
@@ -51,8 +52,6 @@ SIGNALS = ("fz", "fx", "my")
 DIRECTIONS = ("forward", "reverse")
 #: Relative singular-value threshold of the rank test (SPEC §12).
 RANK_TOL = 1e-8
-#: Largest speed accepted in measurements and forecasts (km/h).
-MAX_SPEED_KMH = 400.0
 #: Flip of the reported sign per signal in a reverse run (SPEC §10 mirror rule).
 _MIRROR_SIGN = {"fz": 1.0, "fx": -1.0, "my": -1.0}
 # Unit-source sizes used for superposition (the fast solver is exactly linear in them;
@@ -165,9 +164,9 @@ def read_measurements(measurements: Any, orders: Sequence[int] = (1,)) -> pd.Dat
     if len(df) == 0:
         raise parameter_error("measurements", "empty", "at least one measured harmonic")
     out = pd.DataFrame({"speed_kmh": _numeric(df, "speed_kmh")})
-    if np.any(out["speed_kmh"] <= 0) or np.any(out["speed_kmh"] > MAX_SPEED_KMH):
-        bad = out["speed_kmh"][(out["speed_kmh"] <= 0) | (out["speed_kmh"] > MAX_SPEED_KMH)]
-        raise parameter_error("speed_kmh", float(bad.iloc[0]), f"> 0 and <= {MAX_SPEED_KMH} km/h")
+    if np.any(out["speed_kmh"] <= 0) or np.any(out["speed_kmh"] > SPEED_KMH_MAX):
+        bad = out["speed_kmh"][(out["speed_kmh"] <= 0) | (out["speed_kmh"] > SPEED_KMH_MAX)]
+        raise parameter_error("speed_kmh", float(bad.iloc[0]), f"> 0 and <= {SPEED_KMH_MAX} km/h")
     sig = np.char.lower(np.char.strip(df["signal"].to_numpy().astype(str)))
     if not np.isin(sig, SIGNALS).all():
         raise parameter_error("signal", sig[~np.isin(sig, SIGNALS)][0], f"one of {SIGNALS}")
@@ -539,15 +538,7 @@ class Identification:
         covariance, first order), and ``determined`` (False when the forecast depends on
         a combination of sources the data could not see). ``mounting_angle`` (rad)
         defaults to the measurements' mounting when they hold one, else 0."""
-        speeds = [
-            require_real(
-                "speeds_kmh",
-                v,
-                f"> 0 and <= {MAX_SPEED_KMH} km/h",
-                lambda x: 0 < x <= MAX_SPEED_KMH,
-            )
-            for v in speeds_kmh
-        ]
+        speeds = [speed_kmh(v, name="speeds_kmh") for v in speeds_kmh]
         for s in signals:
             if s not in SIGNALS:
                 raise parameter_error("signals", s, f"among {SIGNALS}")
