@@ -91,6 +91,10 @@ def _frame(measurements: Any) -> pd.DataFrame:
 
 def _wide_to_long(df: pd.DataFrame, orders: Sequence[int]) -> pd.DataFrame:
     """The wide table of ``speed_sweep`` (``{s}_h{k}_pp``, ``{s}_h{k}_phase``) as long rows."""
+    if "case" in df.columns and df["case"].nunique() > 1:
+        raise parameter_error(
+            "case", sorted(df["case"].unique())[:3], "one case per identification (filter it)"
+        )
     if "ok" in df.columns:
         df = df[df["ok"].astype(bool)]
     extra = [c for c in ("direction", "mounting_angle", "mounting_angle_deg") if c in df.columns]
@@ -463,11 +467,13 @@ class Identification:
 
     ``identifiable`` is True when no singular value of the scaled design matrix is below
     1e-8 of the largest (module docstring); ``confounded`` lists the groups of sources
-    the data cannot separate; ``condition_number`` is the largest over orders of the
-    scaled design matrix (inf when rank-deficient is avoided: it is the ratio of the
-    largest to the smallest singular value, capped at 1e300). ``sd_source`` is
-    ``"given"`` (from the sd columns), ``"residuals"`` (estimated from the residuals),
-    or ``"none"`` (no sd columns and no redundancy: the sd columns are 0)."""
+    the data cannot separate (:class:`ConfoundedGroup`); ``condition_number`` is the
+    ratio of the largest to the smallest singular value of the scaled design matrix,
+    worst order (inf when rank-deficient); ``singular_values`` per order. ``sd_source``
+    is ``"given"`` (from the sd columns, plus ``model_error``), ``"residuals"``
+    (estimated from the residuals, ``noise_scale``), or ``"none"`` (no sd columns and
+    no redundancy: the sd columns are 0). ``chi2``/``dof`` check the given sd;
+    ``reference_mass`` is the unbalance mass held in the mass matrix of ``G``."""
 
     sources: pd.DataFrame
     identifiable: bool
