@@ -788,7 +788,7 @@ def _orders(text: str) -> tuple[int, ...]:
 
 
 def _identify_options(p: argparse.ArgumentParser) -> None:
-    from .identify import SOURCES
+    from .identify import DEFAULT_UNKNOWN, SOURCES
 
     p.add_argument(
         "measurements",
@@ -820,10 +820,10 @@ def _identify_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--unknown",
         type=_names("--unknown", SOURCES),
-        default=("unbalance", "runout", "stiffness_variation"),
+        default=DEFAULT_UNKNOWN,
         metavar="S1,S2,...",
         help=f"sources to identify, among {', '.join(SOURCES)}"
-        " (default: unbalance,runout,stiffness_variation)",
+        f" (default: {','.join(DEFAULT_UNKNOWN)})",
     )
     p.add_argument(
         "--orders",

@@ -48,6 +48,8 @@ from .units import SPEED_KMH_MAX, speed_kmh
 #: Sources that can be identified, with their unit and the orders they act at.
 SOURCES = ("unbalance", "runout", "rim_runout", "stiffness_variation")
 UNITS = {"unbalance": "kg", "runout": "m", "rim_runout": "m", "stiffness_variation": "1"}
+#: Sources identified by default.
+DEFAULT_UNKNOWN = ("unbalance", "runout", "stiffness_variation")
 SIGNALS = ("fz", "fx", "my")
 DIRECTIONS = ("forward", "reverse")
 #: Relative singular-value threshold of the rank test (SPEC §12).
@@ -724,7 +726,7 @@ def identify(
     *,
     load: float,
     known: Any = None,
-    unknown: Sequence[str] = ("unbalance", "runout", "stiffness_variation"),
+    unknown: Sequence[str] = DEFAULT_UNKNOWN,
     orders: Sequence[int] = (1,),
     drum_radius: float | None = None,
     counterbalance: bool = False,
