@@ -160,7 +160,7 @@ def test_noise_free_linear_data_recovered_exactly_orders_1_to_3(tire):
     z, row = _phasor(res, "unbalance", 1)
     assert abs(z - 0.02 * np.exp(4j)) < 1e-6
     assert row.amplitude == pytest.approx(0.02, rel=1e-6)
-    assert row.angle == pytest.approx(4.0, abs=1e-6)
+    assert row.angle == pytest.approx(4.0 - 2 * math.pi, abs=1e-6)  # in (-pi, pi]
     assert res.reference_mass == pytest.approx(0.02, rel=1e-3)
     assert (res.residuals[["residual_real", "residual_imag"]].abs().to_numpy() < 1e-6).all()
     assert not res.sources.select_dtypes("number").isna().any().any()

@@ -461,7 +461,7 @@ class Identification:
 
     ``sources``: one row per identified source and order with ``amplitude`` (kg for the
     unbalance mass, m for run-out, 1 for stiffness variation), ``angle`` (rad: material
-    angle of the unbalance, or of order k's high point, in [0, 2 pi / k)), their standard
+    angle of the unbalance, or of order k's high point, in (-pi / k, pi / k]), their standard
     deviations, the phasor ``real``/``imag`` with ``sd_real``/``sd_imag`` and their
     correlation, ``identifiable`` and ``unit``. Sources that are not identifiable keep
     the minimum-norm values of their confounded group (finite, flagged
@@ -874,7 +874,7 @@ def identify(
                     "source": src,
                     "order": k,
                     "amplitude": amp,
-                    "angle": float(_wrap(math.atan2(im, re) / kk, per)),
+                    "angle": math.atan2(im, re) / kk,
                     "sd_amplitude": sd_a,
                     "sd_angle": sd_t,
                     "real": re,
