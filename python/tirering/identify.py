@@ -684,7 +684,7 @@ def _solve_order(
         "rss": float(resid_w @ resid_w),
         "resid": y - a @ x,
         "n_eq": 2 * n,
-        "cond": float(smax / sv_full.min()) if p and sv_full.min() > 0 else math.inf,
+        "cond": 1.0 if p == 0 else (float(smax / sv_full.min()) if sv_full.min() > 0 else math.inf),
     }
 
 
