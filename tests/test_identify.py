@@ -88,9 +88,9 @@ def test_round_trip_against_time_stepping(tire):
         est, row = _phasor(res, name)
         assert abs(z.real - est.real) < 2 * row.sd_real, (name, z, est, row.sd_real)
         assert abs(z.imag - est.imag) < 2 * row.sd_imag, (name, z, est, row.sd_imag)
-    # the unbalance (speed squared) and the run-out are well determined; the stiffness
-    # variation, nearly collinear with the run-out, carries the model error
-    for name, frac in (("unbalance", 0.05), ("runout", 0.25)):
+    # the unbalance (speed squared) is well determined; run-out and stiffness variation
+    # act nearly alike, so their spread is set by the fast solver's model error (1 %)
+    for name, frac in (("unbalance", 0.05), ("runout", 0.5)):
         row = _phasor(res, name)[1]
         assert max(row.sd_real, row.sd_imag) < frac * abs(TRUTH[name]), (name, row)
     pred = res.predict([160.0, 200.0]).set_index(["speed_kmh", "signal"])

@@ -788,7 +788,7 @@ def _orders(text: str) -> tuple[int, ...]:
 
 
 def _identify_options(p: argparse.ArgumentParser) -> None:
-    from .identify import DEFAULT_UNKNOWN, SOURCES
+    from .identify import DEFAULT_UNKNOWN, MODEL_ERROR, SOURCES
 
     p.add_argument(
         "measurements",
@@ -840,8 +840,8 @@ def _identify_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model-error",
         type=_real("--model-error", "(relative)", 0.0, 1.0, low_inclusive=True),
-        default=0.005,
-        help="fast-solver model error, a fraction of the force scale (default: 0.005)",
+        default=MODEL_ERROR,
+        help=f"fast-solver model error, a fraction of the force scale (default: {MODEL_ERROR:g})",
     )
     p.add_argument(
         "--predict",

@@ -48,6 +48,9 @@ from .units import SPEED_KMH_MAX, speed_kmh
 #: Sources that can be identified, with their unit and the orders they act at.
 SOURCES = ("unbalance", "runout", "rim_runout", "stiffness_variation")
 UNITS = {"unbalance": "kg", "runout": "m", "rim_runout": "m", "stiffness_variation": "1"}
+#: Default model error of the fast solver against time stepping, as a fraction of the
+#: largest harmonic force at the speed (docs/identify.md).
+MODEL_ERROR = 0.01
 #: Sources identified by default.
 DEFAULT_UNKNOWN = ("unbalance", "runout", "stiffness_variation")
 SIGNALS = ("fz", "fx", "my")
@@ -207,13 +210,12 @@ def read_measurements(measurements: Any, orders: Sequence[int] = (1,)) -> pd.Dat
 
 
 def _force_scale(m: pd.DataFrame, mag: np.ndarray) -> np.ndarray:
-    """Per row, the largest harmonic magnitude of the same kind (forces fz/fx, or the
-    moment my) at the same speed, order, direction and mounting: the scale of the
-    fast solver's model error."""
+    """Per row, the largest measured harmonic magnitude of the same kind (forces fz/fx,
+    or the moment my) at the same speed, direction and mounting, over all orders: the
+    scale of the fast solver's model error (its second-order terms couple the orders)."""
     keys = list(
         zip(
             m["speed_kmh"].to_numpy(),
-            m["order"].to_numpy(),
             m["direction"].to_numpy(),
             m["mounting_angle"].to_numpy(),
             m["signal"].to_numpy() == "my",
@@ -561,9 +563,9 @@ class Identification:
         rows = []
         for v in speeds:
             cols = self._model.columns(v, self.reference_mass)
+            pred: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, bool]] = {}
             for oi, k in enumerate(self.orders):
                 names, x, cov, null = self._solution[k]
-                pred: dict[str, tuple[np.ndarray, np.ndarray, bool]] = {}
                 for s in SIGNALS:
                     y = np.zeros(2)
                     for (src, kk), z in self._known.items():
@@ -576,11 +578,16 @@ class Identification:
                     if null.shape[1]:
                         seen = np.linalg.norm(a @ null)
                         det = bool(seen <= 1e-6 * max(float(np.linalg.norm(a)), 1e-300))
-                    pred[s] = (y + a @ x, a @ cov @ a.T, det)
-                force = max(float(np.hypot(*pred[s][0])) for s in ("fz", "fx"))
+                    pred[(s, k)] = (y + a @ x, a @ cov @ a.T, det)
+            # the model-error scale: the largest force (or moment) harmonic at this speed
+            top = {
+                kind: max(float(np.hypot(*pred[(s, k)][0])) for s in sigs for k in self.orders)
+                for kind, sigs in (("force", ("fz", "fx")), ("my", ("my",)))
+            }
+            for k in self.orders:
                 for s in signals:
-                    y, cy, det = pred[s]
-                    scale = float(np.hypot(*y)) if s == "my" else force
+                    y, cy, det = pred[(s, k)]
+                    scale = top["my" if s == "my" else "force"]
                     cy = cy + (self.model_error * scale) ** 2 * np.eye(2)
                     amp = float(np.hypot(*y))
                     if amp > 0:
@@ -730,7 +737,7 @@ def identify(
     orders: Sequence[int] = (1,),
     drum_radius: float | None = None,
     counterbalance: bool = False,
-    model_error: float = 0.005,
+    model_error: float = MODEL_ERROR,
 ) -> Identification:
     """Identify non-uniformity sources from measured spindle-force harmonics (SPEC §12).
 
@@ -935,7 +942,7 @@ def identify(
         dof=int(dof),
         noise_scale=float(scale),
         reference_mass=float(m_ref),
-        model_error=float(model_error) if cov is not None else 0.0,
+        model_error=float(model_error),
         load=load,
         orders=orders,
         _model=model,
