@@ -96,6 +96,7 @@ def simulate_cases(
     tread_moment: bool = True,
     tol: float = 1e-10,
     max_iterations: int = 50,
+    periodic_start: bool = True,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
 def montecarlo_batch(
     tire: Any,

@@ -217,8 +217,11 @@ def _options(
     n_max: int,
     window: float,
     node_spacing: float,
+    start: str = "periodic",
 ) -> dict[str, Any]:
     """Time-stepping options as the core reads them; bounds beyond these are the core's."""
+    if start not in ("periodic", "static"):
+        raise parameter_error("start", start, "'periodic' or 'static'")
     for name, v in (
         ("revolutions", revolutions),
         ("max_revolutions", max_revolutions),
@@ -239,6 +242,7 @@ def _options(
         "n_max": int(n_max),
         "window": require_real("window", window, "0 < window <= pi/2 rad"),
         "node_spacing": require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        "periodic_start": start == "periodic",
     }
 
 
@@ -307,6 +311,7 @@ def simulate_cases(
     n_max: int = 100,
     window: float = 0.4,
     node_spacing: float = 0.002,
+    start: str = "periodic",
 ) -> list[SimulationResult | Exception]:
     """Simulate several non-uniformity cases at one speed, sharing the coupled setup,
     in parallel in the core. A failed case is returned as its exception; the others
@@ -323,6 +328,7 @@ def simulate_cases(
         n_max,
         window,
         node_spacing,
+        start,
     )
     if isinstance(cases, Case | str) or not isinstance(cases, Sequence):
         raise parameter_error("cases", cases, "a sequence of tirering.Case")
@@ -373,6 +379,7 @@ def simulate(
     n_max: int = 100,
     window: float = 0.4,
     node_spacing: float = 0.002,
+    start: str = "periodic",
 ) -> SimulationResult:
     """Spindle forces of the tire rolling at ``speed_kmh`` (0 < v <= 400 km/h) on a
     uniformity machine with a fixed spindle set for ``load`` (N) with the uniform tire.
@@ -386,7 +393,11 @@ def simulate(
     highest coupled belt period) and is rounded down to whole steps per revolution; a
     larger ``dt`` than that bound is a ParameterError. The run stops once the harmonics
     of two consecutive revolutions agree to ``steady_tol``; then ``revolutions`` more are
-    analysed. ``contact=False`` leaves the belt on its rim springs alone (for checks)."""
+    analysed. ``start="periodic"`` (default) starts the belt on the periodic motion the
+    fast solver predicts, so that only the non-linear remainder has to decay;
+    ``start="static"`` starts it at rest in the static state (the same harmonics within
+    ``steady_tol``, after more revolutions). ``contact=False`` leaves the belt on its rim
+    springs alone (for checks)."""
     case = Case(
         unbalance,
         counterbalance,
@@ -410,6 +421,7 @@ def simulate(
         n_max=n_max,
         window=window,
         node_spacing=node_spacing,
+        start=start,
     )
     if isinstance(r, Exception):
         raise r

@@ -121,8 +121,13 @@ def run(
     ``backend="local"`` evaluates chunk by chunk in this process (rayon, ``threads``; no
     Dask import); ``backend="dask"`` sends one task per chunk to a ``dask.distributed``
     cluster (``client``: a Client or a scheduler address). ``method="time"`` evaluates
-    every sample by time stepping instead of the linearised solver (about a second per
-    sample and speed; for checking the fast solver on a population).
+    every sample by time stepping instead of the linearised solver (tens of
+    milliseconds per sample and speed; for checking the fast solver on a population).
+    With tire-parameter scatter, ``method="linear"`` builds each sample's own setup and
+    linear model (exact); ``method="first_order"`` (opt-in) evaluates the linear model
+    expanded to first order in the scattered fields about the study's tire (derivatives
+    by central differences of fresh setups, once per chunk and speed; the error is of
+    second order in the scatter), hundreds of times faster.
 
     Without ``out`` the rows are gathered into one DataFrame (sorted by speed and
     sample). With ``out`` (a directory path, or a URL pyarrow or fsspec understands
@@ -141,8 +146,8 @@ def run(
             raise parameter_error(name, v, f"an integer >= {lo}")
     if seed >= 2**64:
         raise parameter_error("seed", seed, "< 2**64")
-    if method not in ("linear", "time"):
-        raise parameter_error("method", method, "'linear' or 'time'")
+    if method not in ("linear", "first_order", "time"):
+        raise parameter_error("method", method, "'linear', 'first_order' or 'time'")
     if backend not in ("local", "dask"):
         raise parameter_error("backend", backend, "'local' or 'dask'")
     if frame is not None and not isinstance(frame, bool):

@@ -41,12 +41,29 @@ pub struct LinearModel {
     pub q0: Vector3<f64>,
     /// Contact Jacobian dF_c/dq.
     pub jacobian: Matrix3<f64>,
-    /// Per order k = 1..: contact-force amplitude per unit run-out `cos(k theta)`
-    /// (`.0`) and `sin(k theta)` (`.1`) at psi = 0.
+    /// Per order k = 0..: contact-force amplitude per unit run-out `cos(k theta)`
+    /// (`.0`) and `sin(k theta)` (`.1`) at psi = 0 (order 0: a uniform change).
     pub runout: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// The same per unit relative stiffness variation.
     pub stiffness: Vec<(Vector3<f64>, Vector3<f64>)>,
     tire: crate::params::Tire,
+}
+
+/// The belt's steady periodic motion from the linear model (model axes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeltResponse {
+    /// Mean belt state `[x_b, z_b, theta_b]` (the static state moved by the traces'
+    /// means).
+    pub mean: Vector3<f64>,
+    /// Phasors `X_k`, k = 1..: `q(psi) = mean + Re[sum_k X_k e^{i k psi}]`.
+    pub phasors: Vec<Vector3<C64>>,
+}
+
+fn coeff(f: &crate::nonuniformity::Fourier, k: usize) -> (f64, f64) {
+    (
+        f.cos.get(k).copied().unwrap_or(0.0),
+        f.sin.get(k).copied().unwrap_or(0.0),
+    )
 }
 
 /// Spindle-force harmonics of one linear evaluation, ISO axes.
@@ -63,9 +80,62 @@ pub struct LinearResponse {
 }
 
 impl LinearModel {
-    /// Build the sensitivities for orders 1..=n_orders by central differences (step
-    /// 1e-6 m for run-out, 1e-5 for relative stiffness) of static contact solves.
+    /// Build the sensitivities for orders 0..=n_orders by implicit differentiation of
+    /// the setup's converged contact: the derivative of the contact force with respect
+    /// to the tread thickness and relative stiffness at every node (one factorisation,
+    /// three adjoint right-hand sides), summed with each order's pattern
+    /// `cos(k phi_j)`, `sin(k phi_j)` (order 0: the uniform change, for the mean).
     pub fn new(setup: &Setup, n_orders: usize) -> Result<LinearModel> {
+        if n_orders == 0 {
+            return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
+        }
+        let tire = setup.tire;
+        let grid = setup.prepared.grid;
+        let road = crate::contact::Road {
+            distance: setup.loaded_radius + setup.q0[1],
+            effective_radius: setup.effective_radius,
+            tip_shift: -setup.q0[0] - tire.r * setup.q0[2],
+        };
+        let problem = setup.prepared.problem(tire.r);
+        let sens =
+            problem
+                .sensitivities(&road, &setup.state)
+                .ok_or_else(|| Error::NoConvergence {
+                    what: "linear model (singular contact Jacobian)".into(),
+                    iterations: 0,
+                    residual: f64::INFINITY,
+                })?;
+        let pattern = |per_node: &[Vector3<f64>], k: usize| {
+            let (mut c, mut s) = (Vector3::zeros(), Vector3::zeros());
+            for (j, v) in per_node.iter().enumerate() {
+                let (sn, cs) = (k as f64 * grid.phi(j)).sin_cos();
+                c += v * cs;
+                s += v * sn;
+            }
+            (c, s)
+        };
+        let runout = (0..=n_orders)
+            .map(|k| pattern(&sens.thickness, k))
+            .collect();
+        let stiffness = (0..=n_orders)
+            .map(|k| pattern(&sens.stiffness, k))
+            .collect();
+        Ok(LinearModel {
+            omega: setup.omega,
+            effective_radius: setup.effective_radius,
+            mean_force: setup.contact_force,
+            q0: setup.q0,
+            jacobian: setup.jacobian,
+            runout,
+            stiffness,
+            tire,
+        })
+    }
+
+    /// The same sensitivities by central differences (step 1e-6 m for run-out, 1e-5
+    /// for relative stiffness) of static contact solves with each whole pattern
+    /// imposed: the independent reference of [`LinearModel::new`] (tests).
+    pub fn by_central_differences(setup: &Setup, n_orders: usize) -> Result<LinearModel> {
         if n_orders == 0 {
             return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
         }
@@ -86,9 +156,9 @@ impl LinearModel {
             )?;
             Ok(Vector3::new(-sol.fx, sol.fz, sol.my))
         };
-        let mut runout = Vec::with_capacity(n_orders);
-        let mut stiffness = Vec::with_capacity(n_orders);
-        for k in 1..=n_orders {
+        let mut runout = Vec::with_capacity(n_orders + 1);
+        let mut stiffness = Vec::with_capacity(n_orders + 1);
+        for k in 0..=n_orders {
             // [input][cos/sin]: input 0 = run-out (step 1e-6 m), 1 = relative stiffness
             let mut sens = [[Vector3::zeros(); 2]; 2];
             for (input, step) in [(0usize, 1e-6), (1usize, 1e-5)] {
@@ -129,13 +199,33 @@ impl LinearModel {
         })
     }
 
-    /// Orders available.
-    pub fn n_orders(&self) -> usize {
-        self.runout.len()
+    /// `self + a * other` for every numeric sensitivity (omega, R_e, the static state,
+    /// the Jacobian, every order), the tire kept: the building block of a first-order
+    /// expansion in the tire fields.
+    fn add_scaled(&mut self, a: f64, other: &LinearModel) {
+        self.omega += a * other.omega;
+        self.effective_radius += a * other.effective_radius;
+        self.mean_force += other.mean_force * a;
+        self.q0 += other.q0 * a;
+        self.jacobian += other.jacobian * a;
+        for (x, y) in self.runout.iter_mut().zip(&other.runout) {
+            x.0 += y.0 * a;
+            x.1 += y.1 * a;
+        }
+        for (x, y) in self.stiffness.iter_mut().zip(&other.stiffness) {
+            x.0 += y.0 * a;
+            x.1 += y.1 * a;
+        }
     }
 
-    /// Spindle-force harmonics for one set of non-uniformities (first order in them).
-    pub fn response(&self, nu: &NonUniformity) -> Result<LinearResponse> {
+    /// Orders available (1..=n_orders; order 0, the mean, is always there).
+    pub fn n_orders(&self) -> usize {
+        self.runout.len() - 1
+    }
+
+    /// The belt's steady periodic motion for one set of non-uniformities (first order
+    /// in them): `q(psi) = mean + Re[sum_k X_k e^{i k psi}]`, psi = omega t, model axes.
+    pub fn belt_response(&self, nu: &NonUniformity) -> Result<BeltResponse> {
         nu.validate()?;
         let w = self.omega;
         let (m_a, theta_a, r_ua) = match &nu.unbalance {
@@ -144,14 +234,8 @@ impl LinearModel {
         };
         let ring = RigidRing::new(&self.tire, m_a, r_ua);
         let runout = nu.assembly_runout();
-        let coeff = |f: &crate::nonuniformity::Fourier, k: usize| {
-            (
-                f.cos.get(k).copied().unwrap_or(0.0),
-                f.sin.get(k).copied().unwrap_or(0.0),
-            )
-        };
         let kmat = Matrix3::from_diagonal(&ring.stiffness);
-        let mut spindle: Vec<Vector3<C64>> = Vec::with_capacity(self.n_orders());
+        let mut phasors: Vec<Vector3<C64>> = Vec::with_capacity(self.n_orders());
         for k in 1..=self.n_orders() {
             // A material pattern a cos(k theta) + b sin(k theta) sits at theta = phi - psi,
             // i.e. a cos(k phi - x) + b sin(k phi - x) with x = k psi; with c = sum_j S_j
@@ -159,8 +243,8 @@ impl LinearModel {
             // (a c + b s) cos x + (a s - b c) sin x = Re[((a c + b s) + i (b c - a s)) e^{ix}].
             let (a, b) = coeff(&runout, k);
             let (ea, eb) = coeff(&nu.stiffness, k);
-            let (cr, sr) = self.runout[k - 1];
-            let (ce, se) = self.stiffness[k - 1];
+            let (cr, sr) = self.runout[k];
+            let (ce, se) = self.stiffness[k];
             let drive = |c: &Vector3<f64>, s: &Vector3<f64>, a: f64, b: f64| -> Vector3<C64> {
                 Vector3::from_fn(|r, _| C64::new(a * c[r] + b * s[r], b * c[r] - a * s[r]))
             };
@@ -183,22 +267,55 @@ impl LinearModel {
             let x = dyn_m.lu().solve(&f).ok_or_else(|| {
                 Error::invalid("speed", w, "away from an undamped belt resonance")
             })?;
-            let mut fs =
-                Vector3::from_fn(|r, _| x[r] * C64::new(ring.stiffness[r], kw * ring.damping[r]));
-            if k == 1 && m_a > 0.0 && nu.counterbalance {
-                let amp = m_a * r_ua * w * w;
-                let e = C64::from_polar(amp, theta_a);
-                fs[0] -= C64::new(0.0, -1.0) * e;
-                fs[1] -= -e;
-            }
-            spindle.push(fs);
+            phasors.push(x);
         }
+        // The mean of the run-out and stiffness traces is a uniform change (SPEC §8):
+        // it moves the static belt state by (K - J)^-1 (S_0 y_0 + E_0 e_0).
+        let f0 = self.runout[0].0 * coeff(&runout, 0).0
+            + self.stiffness[0].0 * coeff(&nu.stiffness, 0).0;
+        let dq0 = (kmat - self.jacobian)
+            .lu()
+            .solve(&f0)
+            .ok_or_else(|| Error::invalid("k_bz", self.tire.k_bz, "a regular coupled stiffness"))?;
+        Ok(BeltResponse {
+            mean: self.q0 + dq0,
+            phasors,
+        })
+    }
+
+    /// Spindle-force harmonics for one set of non-uniformities (first order in them).
+    pub fn response(&self, nu: &NonUniformity) -> Result<LinearResponse> {
+        let belt = self.belt_response(nu)?;
+        let w = self.omega;
+        let (m_a, theta_a, r_ua) = match &nu.unbalance {
+            Some(u) => (u.mass, u.angle, u.radius.unwrap_or(self.effective_radius)),
+            None => (0.0, 0.0, self.effective_radius),
+        };
+        let ring = RigidRing::new(&self.tire, m_a, r_ua);
+        let spindle: Vec<Vector3<C64>> = belt
+            .phasors
+            .iter()
+            .enumerate()
+            .map(|(i, x)| {
+                let kw = (i + 1) as f64 * w;
+                let mut fs = Vector3::from_fn(|r, _| {
+                    x[r] * C64::new(ring.stiffness[r], kw * ring.damping[r])
+                });
+                if i == 0 && m_a > 0.0 && nu.counterbalance {
+                    let amp = m_a * r_ua * w * w;
+                    let e = C64::from_polar(amp, theta_a);
+                    fs[0] -= C64::new(0.0, -1.0) * e;
+                    fs[1] -= -e;
+                }
+                fs
+            })
+            .collect();
         // ISO: Fx = -model x; Fz = z; My = theta
         let signs = [-1.0, 1.0, 1.0];
         let mean = Vector3::new(
-            -(self.tire.k_bx * self.q0[0]),
-            self.tire.k_bz * self.q0[1],
-            self.tire.k_bt * self.q0[2],
+            -(ring.stiffness[0] * belt.mean[0]),
+            ring.stiffness[1] * belt.mean[1],
+            ring.stiffness[2] * belt.mean[2],
         );
         let harm = |c: usize| -> (f64, Vec<Harmonic>) {
             let h = spindle
@@ -246,5 +363,73 @@ impl LinearModel {
             my,
             peak_to_peak,
         })
+    }
+}
+
+/// The linear model as a first-order expansion in relative changes of some tire fields:
+/// `M(tire (1 + f)) ~ M(tire) + sum_i f_i dM/df_i`, the derivatives by central
+/// differences of fresh setups (relative step [`Expansion::STEP`]). The rigid-ring
+/// fields (masses, rim springs, damping) enter the belt equations exactly; only the
+/// contact's sensitivities are expanded. An opt-in for studies with tire-parameter
+/// scatter: the exact path builds a setup per sample.
+#[derive(Debug, Clone)]
+pub struct Expansion {
+    base: LinearModel,
+    fields: Vec<String>,
+    derivatives: Vec<LinearModel>,
+}
+
+impl Expansion {
+    /// Relative step of the central differences.
+    pub const STEP: f64 = 1e-4;
+
+    /// Expand about `tire` at `load` (N), travel speed `speed` (m/s), in `fields`.
+    pub fn new(
+        tire: &crate::params::Tire,
+        load: f64,
+        speed: f64,
+        n_orders: usize,
+        fields: &[String],
+        opts: &crate::contact::ContactOptions,
+    ) -> Result<Expansion> {
+        let model = |t: &crate::params::Tire| -> Result<LinearModel> {
+            LinearModel::new(&Setup::new(t, load, speed, opts)?, n_orders)
+        };
+        let base = model(tire)?;
+        let mut derivatives = Vec::with_capacity(fields.len());
+        for name in fields {
+            let v = tire.get(name).ok_or_else(|| {
+                Error::invalid(
+                    "tire_scatter",
+                    f64::NAN,
+                    format!("a Tire field, not `{name}`"),
+                )
+            })?;
+            let (mut up, mut down) = (*tire, *tire);
+            up.set(name, v * (1.0 + Self::STEP))?;
+            down.set(name, v * (1.0 - Self::STEP))?;
+            let mut d = model(&up)?;
+            d.add_scaled(-1.0, &model(&down)?);
+            let h = 2.0 * Self::STEP;
+            let mut scaled = d.clone();
+            scaled.add_scaled(1.0 / h - 1.0, &d);
+            derivatives.push(scaled);
+        }
+        Ok(Expansion {
+            base,
+            fields: fields.to_vec(),
+            derivatives,
+        })
+    }
+
+    /// The expanded model for relative changes `f` (one per field) of the tire.
+    pub fn model(&self, f: &[f64]) -> Result<LinearModel> {
+        let mut m = self.base.clone();
+        for ((name, d), &fi) in self.fields.iter().zip(&self.derivatives).zip(f) {
+            m.add_scaled(fi, d);
+            let v = self.base.tire.get(name).unwrap_or(f64::NAN);
+            m.tire.set(name, v * (1.0 + fi))?;
+        }
+        Ok(m)
     }
 }

@@ -419,6 +419,28 @@ pub fn run_batch_scatter(
     })
 }
 
+/// Evaluate samples with tire-parameter scatter on first-order expansions of the
+/// linear model in the scattered fields (one [`crate::linear::Expansion`] per speed,
+/// over `study.tire_scatter`'s fields in their order): the opt-in fast path.
+pub fn run_batch_scatter_first_order(
+    study: &Study,
+    expansions: &[crate::linear::Expansion],
+    seed: u64,
+    start: u64,
+    stop: u64,
+) -> Vec<SampleResult> {
+    map_samples(study, seed, start, stop, |nu, inputs| {
+        let k = inputs.len() - study.tire_scatter.len();
+        expansions
+            .iter()
+            .map(|e| {
+                let model = e.model(&inputs[k..]).map_err(|e| e.to_string())?;
+                output(&model, nu)
+            })
+            .collect()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -38,6 +38,18 @@ pub struct RollingOptions {
     pub n_harmonics: usize,
     /// Couple the contact (false: the belt on its springs alone, for checks).
     pub with_contact: bool,
+    /// Initial belt state of the time stepping.
+    pub start: Start,
+}
+
+/// Where the time stepping starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// The belt at rest in the static state of the uniform tire.
+    Static,
+    /// The belt on the periodic motion the linear model predicts (its position and
+    /// velocity at t = 0): only the non-linear remainder is left to decay (default).
+    Periodic,
 }
 
 impl Default for RollingOptions {
@@ -50,6 +62,7 @@ impl Default for RollingOptions {
             max_revolutions: 400,
             n_harmonics: 10,
             with_contact: true,
+            start: Start::Periodic,
         }
     }
 }
@@ -140,6 +153,36 @@ fn complex_harmonics(samples: &[f64], per_rev: usize, n: usize) -> Vec<(f64, f64
         .iter()
         .map(|h| (h.amplitude * h.phase.cos(), h.amplitude * h.phase.sin()))
         .collect()
+}
+
+/// Belt position and velocity at t = 0 on the periodic motion the linear model
+/// predicts for `nu` (all orders present in it, and the mean).
+fn periodic_start(setup: &Setup, nu: &NonUniformity) -> Result<(Vector3<f64>, Vector3<f64>)> {
+    let runout = nu.assembly_runout();
+    let orders = [
+        runout.cos.len(),
+        runout.sin.len(),
+        nu.stiffness.cos.len(),
+        nu.stiffness.sin.len(),
+    ]
+    .into_iter()
+    .max()
+    .unwrap_or(0)
+    .saturating_sub(1)
+    .max(1);
+    let model = crate::linear::LinearModel::new(setup, orders)?;
+    let belt = model.belt_response(nu)?;
+    let mut q = belt.mean;
+    let mut v = Vector3::zeros();
+    // q(psi) = mean + Re[sum_k X_k e^{i k psi}], psi = omega t
+    for (i, x) in belt.phasors.iter().enumerate() {
+        let kw = (i + 1) as f64 * setup.omega;
+        for r in 0..3 {
+            q[r] += x[r].re;
+            v[r] -= kw * x[r].im;
+        }
+    }
+    Ok((q, v))
 }
 
 /// Simulate the rolling tire with the given non-uniformities until the spindle-force
@@ -235,10 +278,12 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let tol = opts.contact.tol;
     let max_it = opts.contact.max_iterations;
 
-    let q0 = if opts.with_contact {
-        setup.q0
+    let (q0, v0) = if !opts.with_contact {
+        (Vector3::zeros(), Vector3::zeros())
+    } else if opts.start == Start::Periodic {
+        periodic_start(setup, nu)?
     } else {
-        Vector3::zeros()
+        (setup.q0, Vector3::zeros())
     };
     update_tread(&mut tread, 0.0, q0[2]);
     let mut band = None;
@@ -263,7 +308,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         };
     let clock = std::time::Instant::now();
     let f0 = contact(&tread, &q0, &mut band)? + f_unbalance(0.0, q0[2]);
-    let mut st: RingState = nm.initial(q0, Vector3::zeros(), f0);
+    let mut st: RingState = nm.initial(q0, v0, f0);
 
     let nh = opts.n_harmonics.max(10);
     let mut hist_t = Vec::new();

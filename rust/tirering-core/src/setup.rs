@@ -5,10 +5,14 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::contact::bordered::Free;
+use crate::contact::driver::solution_of;
 use crate::contact::{
-    ContactOptions, ContactSolution, ContactState, Control, Prepared, RollingRadius, solve_prepared,
+    ContactOptions, ContactSolution, ContactState, Control, Method, Prepared, Road, RollingRadius,
+    solve_prepared,
 };
 use crate::error::{Error, Result, non_negative, positive};
+use crate::flexibility::Kernel;
 use crate::params::Tire;
 
 /// The coupled static state of the uniform tire at the test speed.
@@ -30,7 +34,8 @@ pub struct Setup {
     pub q0: Vector3<f64>,
     /// Contact force on the belt at the static state, model axes `[F_x, F_z, M_y]`.
     pub contact_force: Vector3<f64>,
-    /// `dF_c/dq` at the static state (central differences).
+    /// `dF_c/dq` at the static state (implicit differentiation of the converged contact;
+    /// central differences on the nested path).
     pub jacobian: Matrix3<f64>,
     /// Grid, n >= 2 kernel and uniform tread.
     pub prepared: Prepared,
@@ -48,11 +53,115 @@ fn contact_force(sol: &ContactSolution) -> Vector3<f64> {
 
 impl Setup {
     /// Solve the coupled static state for `load` (N) at travel speed `speed` (m/s).
+    ///
+    /// With Newton (the default method): road distance, R_e and the belt slip solved
+    /// together with the contact as one bordered system per spin speed, the Jacobian by
+    /// implicit differentiation; should that not converge cleanly, the nested drivers
+    /// ([`Setup::new_nested`]) solve and name any failure.
     pub fn new(tire: &Tire, load: f64, speed: f64, opts: &ContactOptions) -> Result<Setup> {
+        Self::validate_inputs(tire, load, speed, opts)?;
+        if opts.method == Method::Newton
+            && let Some(setup) = Self::new_bordered(tire, load, speed, opts)?
+        {
+            return Ok(setup);
+        }
+        Self::new_nested(tire, load, speed, opts)
+    }
+
+    fn validate_inputs(tire: &Tire, load: f64, speed: f64, opts: &ContactOptions) -> Result<()> {
         tire.validate()?;
         opts.validate()?;
         positive("load", load)?;
-        non_negative("speed", speed)?;
+        non_negative("speed", speed)
+    }
+
+    /// The fast path of [`Setup::new`]; `Ok(None)` when it does not converge cleanly.
+    fn new_bordered(
+        tire: &Tire,
+        load: f64,
+        speed: f64,
+        opts: &ContactOptions,
+    ) -> Result<Option<Setup>> {
+        let free_radius = tire.free_radius();
+        let mut omega = speed / free_radius;
+        let mut prepared = Prepared::new(tire, omega, 2, opts)?;
+        // first guess: the ring's point-load stiffness, as the nested load control
+        let deflection = load * prepared.kernel.block(0, 0)[(0, 0)] / tire.r;
+        let mut road = Road {
+            distance: free_radius - deflection,
+            effective_radius: free_radius - deflection / 3.0,
+            tip_shift: 0.0,
+        };
+        let free = Free {
+            load: Some(load),
+            rolling_radius: true,
+            belt: Some((tire.k_bx, tire.k_bt)),
+        };
+        let mut state = ContactState::undeformed(prepared.grid.len);
+        let mut cache = None;
+        let (mut total, mut last) = (0, 0);
+        let mut converged = false;
+        for _ in 0..=30 {
+            let problem = prepared.problem(tire.r);
+            let Ok(report) = problem.solve_bordered(
+                &mut road,
+                &mut state,
+                free,
+                opts.tol,
+                opts.max_iterations,
+                &mut cache,
+            ) else {
+                return Ok(None);
+            };
+            total += report.iterations;
+            last = report.iterations;
+            let new_omega = speed / road.effective_radius;
+            if (new_omega - omega).abs() <= 1e-12 * omega {
+                converged = true;
+                break;
+            }
+            omega = new_omega;
+            prepared.kernel = Kernel::build(tire, omega, &prepared.grid, 2, opts.n_max)?;
+        }
+        let problem = prepared.problem(tire.r);
+        let bottomed = (0..problem.grid.len)
+            .any(|j| state.active[j] && problem.kinematics(&road, j, &state.u[j]).0 <= 0.0);
+        if !converged || bottomed || problem.edges(&road, &state).is_none() {
+            return Ok(None);
+        }
+        let Some(sens) = problem.sensitivities(&road, &state) else {
+            return Ok(None);
+        };
+        let solution = solution_of(&problem, &road, &state, omega, tire, total, last);
+        let f = contact_force(&solution);
+        let q0 = Vector3::new(f[0] / tire.k_bx, f[1] / tire.k_bz, f[2] / tire.k_bt);
+        // q enters the contact as road distance R_l + z_b and tip shift -x_b - R theta_b
+        let mut jacobian = Matrix3::zeros();
+        jacobian.set_column(0, &(-sens.tip_shift));
+        jacobian.set_column(1, &sens.distance);
+        jacobian.set_column(2, &(-tire.r * sens.tip_shift));
+        Ok(Some(Setup {
+            tire: *tire,
+            load,
+            speed,
+            omega,
+            loaded_radius: road.distance - q0[1],
+            effective_radius: road.effective_radius,
+            q0,
+            contact_force: f,
+            jacobian,
+            prepared,
+            state,
+            solution,
+            options: *opts,
+        }))
+    }
+
+    /// [`Setup::new`] by the nested drivers alone (load control with the R_e rule inside
+    /// a secant on the belt slip inside the speed fixed point, the Jacobian by central
+    /// differences): the fallback of the bordered solve and its test reference.
+    pub fn new_nested(tire: &Tire, load: f64, speed: f64, opts: &ContactOptions) -> Result<Setup> {
+        Self::validate_inputs(tire, load, speed, opts)?;
         let mut omega = speed / tire.free_radius();
         let mut prepared = Prepared::new(tire, omega, 2, opts)?;
         let mut state = ContactState::undeformed(prepared.grid.len);
@@ -171,6 +280,12 @@ impl Setup {
             state,
         )?;
         Ok(contact_force(&sol))
+    }
+
+    /// `dF_c/dq` by central differences of contact solves (steps 1 um, 1 um / R): the
+    /// independent check of the implicit Jacobian.
+    pub fn jacobian_by_central_differences(&self) -> Result<Matrix3<f64>> {
+        self.contact_jacobian()
     }
 
     fn contact_jacobian(&self) -> Result<Matrix3<f64>> {

@@ -8,6 +8,7 @@ use crate::convert::{Out, contact_options};
 use crate::error::{IntoPyResult, ParameterError};
 use crate::linear::linear_models;
 use crate::tire::tire_from_py;
+use tirering_core::linear::Expansion;
 use tirering_core::montecarlo::{self, Dist, HarmonicSpec, Study};
 use tirering_core::rolling::{RollingOptions, Setup};
 
@@ -108,12 +109,13 @@ pub fn montecarlo_batch<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let st = study_from(study)?;
-    let time_stepping = match method {
-        "linear" => false,
-        "time" => true,
+    let (time_stepping, first_order) = match method {
+        "linear" => (false, false),
+        "first_order" => (false, true),
+        "time" => (true, false),
         other => {
             return Err(ParameterError::new_err(format!(
-                "parameter `method` = {other:?} is invalid: allowed 'linear' or 'time'"
+                "parameter `method` = {other:?} is invalid: allowed 'linear', 'first_order' or 'time'"
             )));
         }
     };
@@ -163,6 +165,17 @@ pub fn montecarlo_batch<'py>(
             return Ok((
                 st.input_names(),
                 montecarlo::run_batch_time(&st, &setups, &ro, seed, start, stop),
+            ));
+        }
+        if !st.tire_scatter.is_empty() && first_order {
+            let fields: Vec<String> = st.tire_scatter.iter().map(|(n, _)| n.clone()).collect();
+            let expansions = speeds
+                .iter()
+                .map(|&v| Expansion::new(&t, load, v, n_harmonics, &fields, &opts))
+                .collect::<tirering_core::Result<Vec<_>>>()?;
+            return Ok((
+                st.input_names(),
+                montecarlo::run_batch_scatter_first_order(&st, &expansions, seed, start, stop),
             ));
         }
         if !st.tire_scatter.is_empty() {

@@ -9,7 +9,7 @@ use crate::convert::{Out, contact_options, matrix3};
 use crate::error::{self, IntoPyResult};
 use crate::tire::tire_from_py;
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
-use tirering_core::rolling::{self, RollingOptions, Setup, Simulation};
+use tirering_core::rolling::{self, RollingOptions, Setup, Simulation, Start};
 
 /// Cosine and sine coefficient arrays.
 type CosSin<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
@@ -177,7 +177,7 @@ pub fn rolling_setup<'py>(
 #[pyfunction]
 #[pyo3(signature = (tire, load, speed, cases, *, dt=None, revolutions=2, steady_tol=1e-4,
     max_revolutions=400, n_harmonics=10, with_contact=true, window=0.4, node_spacing=0.002,
-    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50))]
+    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50, periodic_start=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_cases<'py>(
     py: Python<'py>,
@@ -197,6 +197,7 @@ pub fn simulate_cases<'py>(
     tread_moment: bool,
     tol: f64,
     max_iterations: usize,
+    periodic_start: bool,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyList>)> {
     let t = tire_from_py(tire)?;
     let nus = cases
@@ -218,6 +219,11 @@ pub fn simulate_cases<'py>(
         max_revolutions,
         n_harmonics,
         with_contact,
+        start: if periodic_start {
+            Start::Periodic
+        } else {
+            Start::Static
+        },
     };
     let (setup, results) = py
         .detach(|| -> tirering_core::Result<_> {

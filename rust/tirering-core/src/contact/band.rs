@@ -40,7 +40,18 @@ pub struct BandSolver {
     pub refreshes: usize,
     /// Chord iterations so far.
     pub iterations: usize,
+    /// Last measured contraction of the chord iteration (ratio of two successive
+    /// corrections), `None` until measured.
+    contraction: Option<f64>,
+    /// Steps accepted on the contraction estimate since it was last measured.
+    since_measured: usize,
 }
+
+/// Floor of the contraction estimate (measured: ~0.003 typical, 0.01 at the 99th
+/// percentile for the paper's tire at 120 km/h).
+const CONTRACTION_FLOOR: f64 = 0.05;
+/// Measure the contraction again at least every this many steps.
+const MEASURE_EVERY: usize = 8;
 
 const BAND_MARGIN: usize = 4;
 
@@ -77,6 +88,8 @@ impl BandSolver {
             active: Vec::new(),
             refreshes: 0,
             iterations: 0,
+            contraction: None,
+            since_measured: 0,
         };
         let (lo, hi) = (
             first.saturating_sub(BAND_MARGIN),
@@ -261,6 +274,20 @@ impl BandSolver {
                 self.remember();
                 return Ok(self.force);
             }
+            // The chord iteration converges linearly: the next correction would be about
+            // contraction x the last one. When that is well below the tolerance, the
+            // forces just evaluated are converged; accept them without computing it
+            // (the contraction is measured again every few steps).
+            if same_set
+                && self.since_measured < MEASURE_EVERY
+                && self
+                    .contraction
+                    .is_some_and(|c| c.max(CONTRACTION_FLOOR) * last_du < 0.5 * tol)
+            {
+                self.since_measured += 1;
+                self.remember();
+                return Ok(self.force);
+            }
             if prev_set.is_some() && !same_set {
                 changes += 1;
                 if changes >= 4 && frozen.is_none() {
@@ -292,6 +319,10 @@ impl BandSolver {
                 self.t_fast
                     .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
                 m = max_scaled(self.du.as_slice(), problem.radius);
+            }
+            if same_set && last_du.is_finite() && last_du > 0.0 {
+                self.contraction = Some(m / last_du);
+                self.since_measured = 0;
             }
             self.q -= &self.dq;
             self.u -= &self.du;

@@ -267,12 +267,47 @@ fn fz_of(problem: &ContactProblem, road: &Road, state: &ContactState) -> f64 {
 
 /// Solve the standalone ring's contact with a flat road (rim fixed, modes n >= 0),
 /// SPEC §4, for the given load or loaded radius, rolling radius rule and speed.
+///
+/// Newton (the default method) solves load control and the R_e rule as one bordered
+/// system ([`super::bordered`]); should that not converge cleanly the nested drivers
+/// ([`solve_contact_nested`]) solve and name any failure.
 pub fn solve_contact(
     tire: &Tire,
     control: Control,
     rolling: RollingRadius,
     speed: Speed,
     opts: &ContactOptions,
+) -> Result<ContactSolution> {
+    solve_contact_with(
+        tire,
+        control,
+        rolling,
+        speed,
+        opts,
+        opts.method == Method::Newton,
+    )
+}
+
+/// [`solve_contact`] by the nested drivers alone — a secant on R_e inside a safeguarded
+/// secant on the deflection inside the speed fixed point, each round a full contact
+/// solve: the fallback of the bordered solve and the reference it is tested against.
+pub fn solve_contact_nested(
+    tire: &Tire,
+    control: Control,
+    rolling: RollingRadius,
+    speed: Speed,
+    opts: &ContactOptions,
+) -> Result<ContactSolution> {
+    solve_contact_with(tire, control, rolling, speed, opts, false)
+}
+
+fn solve_contact_with(
+    tire: &Tire,
+    control: Control,
+    rolling: RollingRadius,
+    speed: Speed,
+    opts: &ContactOptions,
+    bordered: bool,
 ) -> Result<ContactSolution> {
     tire.validate()?;
     opts.validate()?;
@@ -306,6 +341,12 @@ pub fn solve_contact(
             (v / tire.r, Some(v))
         }
     };
+    if bordered
+        && let Some(sol) =
+            super::bordered::solve_contact_bordered(tire, control, rolling, omega, v_lin, opts)?
+    {
+        return Ok(sol);
+    }
     let mut driver = Driver {
         tire,
         opts,
@@ -536,6 +577,29 @@ fn load_control(
         iterations: MAX_EVALS,
         residual: best.map_or(load, |b| (b.3 - load).abs()),
     })
+}
+
+/// The [`ContactSolution`] of a converged state: road distance, R_e and tip shift from
+/// `road`; `total` and `last` the Newton iterations over all solves and of the last.
+pub(crate) fn solution_of(
+    problem: &ContactProblem,
+    road: &Road,
+    state: &ContactState,
+    omega: f64,
+    tire: &Tire,
+    total: usize,
+    last: usize,
+) -> ContactSolution {
+    let opts = ContactOptions::default();
+    let driver = Driver {
+        tire,
+        opts: &opts,
+        tip_shift: road.tip_shift,
+        total_iterations: total,
+        last_iterations: last,
+        last_residual: problem.residual(road, state),
+    };
+    assemble(problem, road, state, omega, road.distance, tire, &driver)
 }
 
 fn assemble(

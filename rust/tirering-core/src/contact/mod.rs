@@ -10,6 +10,9 @@
 //! - [`newton`]: the standalone re-linearised Newton / active-set solve of one
 //!   contact problem ([`ContactProblem::solve`]).
 //! - [`band`]: the chord-Newton band solver of the time loop ([`BandSolver`]).
+//! - [`bordered`]: Newton with the road distance, R_e and the belt slip as extra
+//!   unknowns (load control, the R_e rule and the belt on its springs in one system),
+//!   and the implicit sensitivities of a converged contact.
 //! - [`driver`]: the loops around a solve — load control, the R_e rule, the speed
 //!   fixed point — and the assembled [`ContactSolution`].
 //!
@@ -17,13 +20,15 @@
 //! rearward; z up); [`ContactSolution`] converts its resultants to ISO 8855.
 
 pub mod band;
+pub mod bordered;
 pub mod driver;
 pub mod newton;
 pub mod tread;
 
 pub use band::BandSolver;
 pub use driver::{
-    ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_prepared,
+    ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_contact_nested,
+    solve_prepared,
 };
 pub use newton::{ContactProblem, ContactState, SolveFailure, SolveReport};
 pub use tread::{

@@ -66,7 +66,7 @@ pub struct SolveReport {
 
 /// max over nodes of |a - b| (rotations counted as R dbeta); infinite if any entry
 /// is not finite, so that a diverging iterate can never pass for a converged one.
-fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) -> f64 {
+pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) -> f64 {
     let mut m = 0.0_f64;
     for (x, y) in a.iter().zip(b) {
         let d = x - y;
@@ -113,14 +113,14 @@ impl<'a> ContactProblem<'a> {
         )
     }
 
-    fn active_set(&self, road: &Road, u: &[Vector3<f64>]) -> Vec<bool> {
+    pub(super) fn active_set(&self, road: &Road, u: &[Vector3<f64>]) -> Vec<bool> {
         (0..self.grid.len)
             .map(|j| self.kinematics(road, j, &u[j]).0 < self.tread.h_local[j])
             .collect()
     }
 
     /// `U = T Q` for loads on the listed nodes.
-    fn displacements(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    pub(super) fn displacements(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
         (0..self.grid.len)
             .map(|j| {
                 nodes.iter().zip(q).fold(Vector3::zeros(), |acc, (&k, qk)| {

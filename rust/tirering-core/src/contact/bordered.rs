@@ -1,0 +1,680 @@
+//! Bordered Newton: the contact solve with the road's position, the effective rolling
+//! radius and the tip shift as extra unknowns, and the implicit sensitivities of the
+//! converged contact.
+//!
+//! The nested drivers (a secant on R_e inside a secant on the loaded radius inside the
+//! speed fixed point, each round a full contact solve) become one Newton system: the
+//! active-node forces `Q_A` bordered by up to three globals `g` — the road distance `d`
+//! (closed by the load `Fz = L`), the effective rolling radius `R_e` (closed by the
+//! unsheared entry `v_s(phi_entry) = 0`, interpolated as in
+//! [`ContactProblem::edges`]) and the tip shift `s` (closed by the belt on its rim
+//! springs, `s + F_x / k_bx + R M_y / k_bt = 0`). Linearised about the iterate
+//! `(U, g)` with `U = T Q`:
+//!
+//! ```text
+//! [ I - H_A T_AA   -P_A ] [ Q_A' ]   [ Q(U, g) - H_A U_A ]
+//! [ C_U T_.A        C_g ] [ dg   ] = [ -c(U, g) + C_U U  ]
+//! ```
+//!
+//! with `H = dQ/dU`, `P = dQ/dg`, `c` the closing conditions and `C_U`, `C_g` their
+//! derivatives (every derivative analytic, from [`node_linearisation`]). The same
+//! factorisation, transposed, gives the derivatives of the contact force on the belt
+//! with respect to the road, the tip shift and the tread thickness and stiffness at
+//! every node ([`ContactProblem::sensitivities`]) — the linear model's inputs, by one
+//! adjoint solve with three right-hand sides instead of forty perturbed contact
+//! solves.
+
+use nalgebra::{DMatrix, DVector, Dyn, LU, Matrix3, SMatrix, Vector3};
+
+use crate::error::Result;
+use crate::flexibility::Kernel;
+use crate::params::Tire;
+
+use super::ContactOptions;
+use super::driver::{ContactSolution, Control, Prepared, RollingRadius, solution_of};
+use super::newton::{ContactProblem, ContactState, max_change};
+use super::tread::{NodeForces, Road, TreadSpring, node_forces};
+
+/// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`e` the relative
+/// change of the node's normal tread stiffness).
+pub const N_INPUTS: usize = 7;
+const IN_D: usize = 3;
+const IN_X: usize = 4;
+const IN_H: usize = 5;
+const IN_E: usize = 6;
+
+/// One node's forces and their derivatives with respect to its local inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct NodeLinearisation {
+    /// Forces (the same as [`node_forces`]).
+    pub forces: NodeForces,
+    /// Force of the node on the ring, model axes `[F_x, F_z, M_y]` (as
+    /// [`super::node_resultant_at`]).
+    pub resultant: Vector3<f64>,
+    /// d(generalised force Q)/d(inputs).
+    pub d_q: SMatrix<f64, 3, N_INPUTS>,
+    /// d(resultant)/d(inputs).
+    pub d_resultant: SMatrix<f64, 3, N_INPUTS>,
+    /// d(u_s - h_local)/d(inputs).
+    pub d_gap: [f64; N_INPUTS],
+    /// d(v_s)/d(inputs).
+    pub d_vs: [f64; N_INPUTS],
+}
+
+/// Forces of a node and their analytic derivatives (SPEC §4 tread law).
+#[allow(clippy::too_many_arguments)]
+pub fn node_linearisation(
+    phi: f64,
+    sin_cos_phi: (f64, f64),
+    x_tip: f64,
+    distance: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+    spring: &TreadSpring,
+) -> NodeLinearisation {
+    let f = node_forces(phi, x_tip, distance, radius, u, spring);
+    let (se, ce) = f.sin_cos_eta;
+    let (sb, cb) = u[2].sin_cos();
+    let (sp, cp) = sin_cos_phi;
+    let (us, vs, f_n, f_t) = (f.u_s, f.v_s, f.f_n, f.f_t);
+    let (k_n, k_t) = (spring.k_n, spring.k_t);
+    let dus = [-cb, -sb, vs, ce, se, 0.0, 0.0];
+    let dvs = [sb, -cb, -us, -se, ce, 0.0, 0.0];
+    let fx = f_n * se + f_t * ce;
+    let fz = -f_n * ce + f_t * se;
+    let px = (radius + u[0]) * sp + u[1] * cp;
+    let pz = -(radius + u[0]) * cp + u[1] * sp;
+    let dpx = [sp, cp];
+    let dpz = [-cp, sp];
+    let mut d_q = SMatrix::<f64, 3, N_INPUTS>::zeros();
+    let mut d_res = SMatrix::<f64, 3, N_INPUTS>::zeros();
+    for c in 0..N_INPUTS {
+        let dfn = match c {
+            IN_H => -k_n,
+            IN_E => f_n,
+            _ => k_n * dus[c],
+        };
+        let dft = k_t * dvs[c];
+        let rot = c == 2;
+        let mut dfu = dfn * cb - dft * sb;
+        let mut dfv = dfn * sb + dft * cb;
+        let mut dfx = dfn * se + dft * ce;
+        let mut dfz = -dfn * ce + dft * se;
+        if rot {
+            dfu += -f_n * sb - f_t * cb;
+            dfv += f_n * cb - f_t * sb;
+            dfx += f_n * ce - f_t * se;
+            dfz += f_n * se + f_t * ce;
+        }
+        let dm = if spring.moment {
+            dus[c] * f_t + us * dft - dvs[c] * f_n - vs * dfn
+        } else {
+            0.0
+        };
+        let (dpxc, dpzc) = if c < 2 { (dpx[c], dpz[c]) } else { (0.0, 0.0) };
+        d_q[(0, c)] = dfu / radius;
+        d_q[(1, c)] = dfv / radius;
+        d_q[(2, c)] = dm / (radius * radius);
+        d_res[(0, c)] = dfx;
+        d_res[(1, c)] = dfz;
+        d_res[(2, c)] = dpxc * fz + px * dfz - dpzc * fx - pz * dfx + dm;
+    }
+    let mut d_gap = dus;
+    d_gap[IN_H] = -1.0;
+    NodeLinearisation {
+        forces: f,
+        resultant: Vector3::new(fx, fz, px * fz - pz * fx + f.q[2] * radius * radius),
+        d_q,
+        d_resultant: d_res,
+        d_gap,
+        d_vs: dvs,
+    }
+}
+
+/// Which globals are unknowns, each with the condition that closes it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Free {
+    /// Solve the road distance for this vertical load Fz (N).
+    pub load: Option<f64>,
+    /// Solve R_e for an unsheared entry.
+    pub rolling_radius: bool,
+    /// Solve the tip shift for the belt on its rim springs `(k_bx, k_bt)`:
+    /// `s = -F_x / k_bx - R M_y / k_bt`.
+    pub belt: Option<(f64, f64)>,
+}
+
+impl Free {
+    fn globals(&self) -> Vec<Global> {
+        let mut g = Vec::with_capacity(3);
+        if self.load.is_some() {
+            g.push(Global::Distance);
+        }
+        if self.rolling_radius {
+            g.push(Global::EffectiveRadius);
+        }
+        if self.belt.is_some() {
+            g.push(Global::TipShift);
+        }
+        g
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Global {
+    Distance,
+    EffectiveRadius,
+    TipShift,
+}
+
+/// Why a bordered solve stopped: the caller falls back to the nested drivers, which
+/// name the failure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BorderedFailure;
+
+/// A converged bordered solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BorderedReport {
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Factorisations of the bordered Jacobian (the other iterations were chord steps).
+    pub factorisations: usize,
+}
+
+/// A factorised bordered Jacobian, kept for chord steps while the active set holds.
+#[derive(Debug, Clone)]
+pub struct Factorisation {
+    active: Vec<bool>,
+    globals: Vec<Global>,
+    lu: LU<f64, Dyn, Dyn>,
+    h: Vec<Matrix3<f64>>,
+    weights: Vec<Vec<(usize, Vector3<f64>)>>,
+    /// Generalised forces of the active nodes at the last iterate (U = T Q).
+    q: Vec<Vector3<f64>>,
+}
+
+/// Derivatives of the contact force on the ring `[F_x, F_z, M_y]` (model axes) at a
+/// converged contact, active set held, everything else (road, R_e, tip shift) fixed.
+#[derive(Debug, Clone)]
+pub struct Sensitivities {
+    /// d/d(road distance).
+    pub distance: Vector3<f64>,
+    /// d/d(tip shift).
+    pub tip_shift: Vector3<f64>,
+    /// d/d(effective rolling radius).
+    pub effective_radius: Vector3<f64>,
+    /// d/d(h_local at node j), every node (zero off the contact).
+    pub thickness: Vec<Vector3<f64>>,
+    /// d/d(relative normal tread stiffness at node j), every node.
+    pub stiffness: Vec<Vector3<f64>>,
+}
+
+impl<'a> ContactProblem<'a> {
+    fn spring(&self, j: usize) -> TreadSpring {
+        TreadSpring {
+            k_n: self.tread.k_n[j],
+            k_t: self.tread.k_t[j],
+            h_local: self.tread.h_local[j],
+            moment: self.tread.moment,
+        }
+    }
+
+    /// The linearisation of node j for the iterate `u`.
+    pub fn linearisation(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeLinearisation {
+        let phi = self.grid.phi(j);
+        node_linearisation(
+            phi,
+            phi.sin_cos(),
+            road.effective_radius * phi + road.tip_shift,
+            road.distance,
+            self.radius,
+            u,
+            &self.spring(j),
+        )
+    }
+
+    /// d(local input IN_D / IN_X)/d(global) at node j.
+    fn road_column(&self, j: usize, g: Global, rows: &SMatrix<f64, 3, N_INPUTS>) -> Vector3<f64> {
+        match g {
+            Global::Distance => rows.column(IN_D).into_owned(),
+            Global::EffectiveRadius => rows.column(IN_X) * self.grid.phi(j),
+            Global::TipShift => rows.column(IN_X).into_owned(),
+        }
+    }
+
+    fn road_scalar(&self, d: &[f64; N_INPUTS], j: usize, g: Global) -> f64 {
+        match g {
+            Global::Distance => d[IN_D],
+            Global::EffectiveRadius => d[IN_X] * self.grid.phi(j),
+            Global::TipShift => d[IN_X],
+        }
+    }
+
+    /// The closing conditions at the iterate: value, d/dU at the nodes involved, d/dg.
+    #[allow(clippy::type_complexity)]
+    fn conditions(
+        &self,
+        road: &Road,
+        state: &ContactState,
+        nodes: &[usize],
+        lin: &[NodeLinearisation],
+        globals: &[Global],
+        free: &Free,
+    ) -> Vec<(f64, Vec<(usize, Vector3<f64>)>, Vec<f64>)> {
+        let ng = globals.len();
+        let resultant_condition = |weights: Vector3<f64>| {
+            let mut value = 0.0;
+            let mut du = Vec::with_capacity(nodes.len());
+            let mut dg = vec![0.0; ng];
+            for (&j, l) in nodes.iter().zip(lin) {
+                value += weights.dot(&l.resultant);
+                let wd = weights.transpose() * l.d_resultant;
+                du.push((j, Vector3::new(wd[0], wd[1], wd[2])));
+                let arr: [f64; N_INPUTS] = std::array::from_fn(|c| wd[c]);
+                for (ig, &g) in globals.iter().enumerate() {
+                    dg[ig] += self.road_scalar(&arr, j, g);
+                }
+            }
+            (value, du, dg)
+        };
+        globals
+            .iter()
+            .map(|&g| match g {
+                Global::Distance => {
+                    let (v, du, dg) = resultant_condition(Vector3::new(0.0, 1.0, 0.0));
+                    (v - free.load.unwrap_or(0.0), du, dg)
+                }
+                Global::EffectiveRadius => {
+                    let (jb, ja) = (nodes[0], nodes[0] - 1);
+                    let la = self.linearisation(road, ja, &state.u[ja]);
+                    let lb = &lin[0];
+                    let (g0, v0) = (la.forces.u_s - self.tread.h_local[ja], la.forces.v_s);
+                    let (g1, v1) = (lb.forces.u_s - self.tread.h_local[jb], lb.forces.v_s);
+                    let den = g0 - g1;
+                    let t = g0 / den;
+                    let value = v0 + t * (v1 - v0);
+                    let dt0 = -g1 / (den * den);
+                    let dt1 = g0 / (den * den);
+                    let wa: [f64; N_INPUTS] = std::array::from_fn(|c| {
+                        (1.0 - t) * la.d_vs[c] + (v1 - v0) * dt0 * la.d_gap[c]
+                    });
+                    let wb: [f64; N_INPUTS] =
+                        std::array::from_fn(|c| t * lb.d_vs[c] + (v1 - v0) * dt1 * lb.d_gap[c]);
+                    let du = vec![
+                        (ja, Vector3::new(wa[0], wa[1], wa[2])),
+                        (jb, Vector3::new(wb[0], wb[1], wb[2])),
+                    ];
+                    let dg = globals
+                        .iter()
+                        .map(|&g| self.road_scalar(&wa, ja, g) + self.road_scalar(&wb, jb, g))
+                        .collect();
+                    (value, du, dg)
+                }
+                Global::TipShift => {
+                    let (k_bx, k_bt) = free.belt.unwrap_or((1.0, 1.0));
+                    let (v, du, mut dg) =
+                        resultant_condition(Vector3::new(1.0 / k_bx, 0.0, self.radius / k_bt));
+                    for (ig, &g2) in globals.iter().enumerate() {
+                        if g2 == Global::TipShift {
+                            dg[ig] += 1.0;
+                        }
+                    }
+                    (road.tip_shift + v, du, dg)
+                }
+            })
+            .collect()
+    }
+
+    /// Solve the contact with the globals in `free` as extra unknowns (starting from
+    /// `road` and the iterate in `state`); on success `road` and `state` hold the
+    /// solution. `cache` keeps the factorised Jacobian between calls (e.g. through a
+    /// speed fixed point): while the active set holds and the iteration contracts fast,
+    /// steps reuse it (chord Newton) instead of refactorising. Any failure (no
+    /// contact, a contact at the window edge, no convergence) is reported without
+    /// detail: the nested drivers name it.
+    pub fn solve_bordered(
+        &self,
+        road: &mut Road,
+        state: &mut ContactState,
+        free: Free,
+        tol: f64,
+        max_iterations: usize,
+        cache: &mut Option<Factorisation>,
+    ) -> std::result::Result<BorderedReport, BorderedFailure> {
+        let n = self.grid.len;
+        let r = self.radius;
+        let globals = free.globals();
+        let ng = globals.len();
+        let phi_span = self.grid.phi(0).abs().max(self.grid.phi(n - 1).abs());
+        if cache
+            .as_ref()
+            .is_some_and(|c| c.globals != globals || c.active.len() != n)
+        {
+            *cache = None;
+        }
+        if let Some(c) = cache.as_ref() {
+            // the kept forces are the unknowns: U follows from them with this kernel
+            let nodes: Vec<usize> = (0..n).filter(|&j| c.active[j]).collect();
+            state.u = self.displacements(&nodes, &c.q);
+        }
+        let mut active = self.active_set(road, &state.u);
+        let mut history: Vec<Vec<bool>> = vec![active.clone()];
+        let mut cycling = false;
+        let mut flips = vec![0u8; n];
+        let mut pinned = vec![false; n];
+        let mut last_du = f64::INFINITY;
+        let mut factorisations = 0;
+        for iteration in 1..=max_iterations {
+            let nodes: Vec<usize> = (0..n).filter(|&j| active[j]).collect();
+            let na = nodes.len();
+            if na == 0 || nodes[0] == 0 || nodes[na - 1] == n - 1 {
+                return Err(BorderedFailure);
+            }
+            let lin: Vec<NodeLinearisation> = nodes
+                .iter()
+                .map(|&j| self.linearisation(road, j, &state.u[j]))
+                .collect();
+            let conditions = self.conditions(road, state, &nodes, &lin, &globals, &free);
+            let refactor = cache.as_ref().is_none_or(|c| c.active != active);
+            let chord = !refactor;
+            if refactor {
+                let m = 3 * na + ng;
+                let mut a = DMatrix::<f64>::zeros(m, m);
+                for (ia, (&ja, la)) in nodes.iter().zip(&lin).enumerate() {
+                    let h = la.d_q.fixed_columns::<3>(0).into_owned();
+                    for (ib, &jb) in nodes.iter().enumerate() {
+                        let mut blk = -h * self.kernel.block(ja, jb);
+                        if ia == ib {
+                            blk += Matrix3::identity();
+                        }
+                        a.fixed_view_mut::<3, 3>(3 * ia, 3 * ib).copy_from(&blk);
+                    }
+                    for (ig, &g) in globals.iter().enumerate() {
+                        let col = self.road_column(ja, g, &la.d_q);
+                        a.fixed_view_mut::<3, 1>(3 * ia, 3 * na + ig)
+                            .copy_from(&(-col));
+                    }
+                }
+                for (ic, (_, du, dg)) in conditions.iter().enumerate() {
+                    let row = 3 * na + ic;
+                    for (j, w) in du {
+                        for (ib, &jb) in nodes.iter().enumerate() {
+                            let t = w.transpose() * self.kernel.block(*j, jb);
+                            let mut dst = a.fixed_view_mut::<1, 3>(row, 3 * ib);
+                            dst += t;
+                        }
+                    }
+                    for (ig, v) in dg.iter().enumerate() {
+                        a[(row, 3 * na + ig)] = *v;
+                    }
+                }
+                factorisations += 1;
+                *cache = Some(Factorisation {
+                    active: active.clone(),
+                    globals: globals.clone(),
+                    lu: a.lu(),
+                    h: lin
+                        .iter()
+                        .map(|l| l.d_q.fixed_columns::<3>(0).into_owned())
+                        .collect(),
+                    weights: conditions.iter().map(|c| c.1.clone()).collect(),
+                    q: Vec::new(),
+                });
+            }
+            let f = cache.as_mut().expect("factorised above");
+            let mut rhs = DVector::<f64>::zeros(3 * na + ng);
+            if chord {
+                // chord step on the residual: r = [Q_A - Q(U, g); c], U = T Q
+                for (ia, la) in lin.iter().enumerate() {
+                    rhs.fixed_rows_mut::<3>(3 * ia)
+                        .copy_from(&(la.forces.q - f.q[ia]));
+                }
+                for (ic, (value, _, _)) in conditions.iter().enumerate() {
+                    rhs[3 * na + ic] = -value;
+                }
+            } else {
+                // fresh Newton matrix: the linearised system for the new forces directly,
+                // (I - H T) Q' - P dg = Q(U) - H U (valid for any U, also right after
+                // the active set changed)
+                for (ia, (&ja, la)) in nodes.iter().zip(&lin).enumerate() {
+                    let fvec = la.forces.q - f.h[ia] * state.u[ja];
+                    rhs.fixed_rows_mut::<3>(3 * ia).copy_from(&fvec);
+                }
+                for (ic, (value, _, _)) in conditions.iter().enumerate() {
+                    let lin_u: f64 = f.weights[ic].iter().map(|(j, w)| w.dot(&state.u[*j])).sum();
+                    rhs[3 * na + ic] = -value + lin_u;
+                }
+            }
+            let Some(sol) = f.lu.solve(&rhs) else {
+                *cache = None;
+                return Err(BorderedFailure);
+            };
+            let q: Vec<Vector3<f64>> = (0..na)
+                .map(|i| {
+                    let x = sol.fixed_rows::<3>(3 * i).into_owned();
+                    if chord { f.q[i] + x } else { x }
+                })
+                .collect();
+            f.q = q.clone();
+            let mut dg_max = 0.0_f64;
+            for (ig, &g) in globals.iter().enumerate() {
+                let dg = sol[3 * na + ig];
+                if !dg.is_finite() {
+                    *cache = None;
+                    return Err(BorderedFailure);
+                }
+                match g {
+                    Global::Distance => {
+                        road.distance += dg;
+                        dg_max = dg_max.max(dg.abs());
+                    }
+                    Global::EffectiveRadius => {
+                        road.effective_radius += dg;
+                        dg_max = dg_max.max(dg.abs() * phi_span);
+                    }
+                    Global::TipShift => {
+                        road.tip_shift += dg;
+                        dg_max = dg_max.max(dg.abs());
+                    }
+                }
+            }
+            let u_new = self.displacements(&nodes, &q);
+            let du = max_change(&u_new, &state.u, r).max(dg_max);
+            state.u = u_new;
+            if !du.is_finite() {
+                *cache = None;
+                return Err(BorderedFailure);
+            }
+            // A chord step converges linearly: the error left after it is about
+            // contraction x step, so it only ends the iteration when that is far below
+            // the tolerance (a fresh Newton step leaves a quadratically small error).
+            let settled = if chord {
+                du * (du / last_du) < 1e-3 * tol
+            } else {
+                true
+            };
+            if chord && du > 0.25 * last_du {
+                // the kept factorisation has gone stale: refactorise next iteration
+                *cache = None;
+            }
+            last_du = du;
+            let mut proposed = self.active_set(road, &state.u);
+            for j in 0..n {
+                if proposed[j] != active[j] {
+                    flips[j] += 1;
+                    if flips[j] >= 3 {
+                        pinned[j] = true;
+                    }
+                }
+                if pinned[j] {
+                    proposed[j] = false;
+                }
+            }
+            if proposed == active && du < tol && settled {
+                state.active = active;
+                return Ok(BorderedReport {
+                    iterations: iteration,
+                    factorisations,
+                });
+            }
+            if !cycling && proposed != active && history.contains(&proposed) {
+                cycling = true;
+            }
+            active = if cycling && proposed != active {
+                let mut next = active.clone();
+                let worst = (0..n)
+                    .filter(|&j| proposed[j] != active[j])
+                    .max_by(|&a, &b| {
+                        let ga =
+                            (self.kinematics(road, a, &state.u[a]).0 - self.tread.h_local[a]).abs();
+                        let gb =
+                            (self.kinematics(road, b, &state.u[b]).0 - self.tread.h_local[b]).abs();
+                        ga.total_cmp(&gb)
+                    })
+                    .expect("sets differ");
+                next[worst] = proposed[worst];
+                next
+            } else {
+                proposed
+            };
+            history.push(active.clone());
+        }
+        Err(BorderedFailure)
+    }
+
+    /// Derivatives of the contact force on the ring at the converged `state` (its
+    /// active set held) with respect to the road distance, the tip shift, R_e and the
+    /// tread thickness and relative normal stiffness at every node: one factorisation
+    /// of `I - H_A T_AA`, three adjoint right-hand sides.
+    pub fn sensitivities(&self, road: &Road, state: &ContactState) -> Option<Sensitivities> {
+        let n = self.grid.len;
+        let nodes: Vec<usize> = (0..n).filter(|&j| state.active[j]).collect();
+        let na = nodes.len();
+        let lin: Vec<NodeLinearisation> = nodes
+            .iter()
+            .map(|&j| self.linearisation(road, j, &state.u[j]))
+            .collect();
+        let mut a = DMatrix::<f64>::identity(3 * na, 3 * na);
+        // G = dF/dQ_A = sum_j dF/dU_j T_jA (3 x 3na)
+        let mut g = DMatrix::<f64>::zeros(3, 3 * na);
+        for (ia, (&ja, la)) in nodes.iter().zip(&lin).enumerate() {
+            let h = la.d_q.fixed_columns::<3>(0).into_owned();
+            let dfu = la.d_resultant.fixed_columns::<3>(0).into_owned();
+            for (ib, &jb) in nodes.iter().enumerate() {
+                let t = self.kernel.block(ja, jb);
+                let mut blk = a.fixed_view_mut::<3, 3>(3 * ia, 3 * ib);
+                blk -= h * t;
+                let mut gb = g.fixed_view_mut::<3, 3>(0, 3 * ib);
+                gb += dfu * t;
+            }
+        }
+        // adjoint: (I - H T)^T W = G^T, so that dF/dp = dF/dp|_direct + W^T dQ/dp
+        let lu = a.transpose().lu();
+        let w = lu.solve(&g.transpose())?;
+        let mut s = Sensitivities {
+            distance: Vector3::zeros(),
+            tip_shift: Vector3::zeros(),
+            effective_radius: Vector3::zeros(),
+            thickness: vec![Vector3::zeros(); n],
+            stiffness: vec![Vector3::zeros(); n],
+        };
+        for (ia, (&j, l)) in nodes.iter().zip(&lin).enumerate() {
+            let wj = w.fixed_view::<3, 3>(3 * ia, 0).transpose(); // 3 outputs x 3 q comps
+            let total = l.d_resultant + wj * l.d_q;
+            s.distance += total.column(IN_D);
+            s.tip_shift += total.column(IN_X);
+            s.effective_radius += total.column(IN_X) * self.grid.phi(j);
+            s.thickness[j] = total.column(IN_H).into_owned();
+            s.stiffness[j] = total.column(IN_E).into_owned();
+        }
+        Some(s)
+    }
+}
+
+/// The fast path of [`super::solve_contact`]: one bordered Newton system (loaded radius
+/// and R_e as unknowns beside the contact forces) per spin speed, warm-started (with
+/// its factorisation kept) through the speed fixed point. `Ok(None)` when it does not
+/// converge cleanly (no contact, the window edge, bottoming out, no convergence): the
+/// nested drivers then solve and name the failure.
+pub(super) fn solve_contact_bordered(
+    tire: &Tire,
+    control: Control,
+    rolling: RollingRadius,
+    mut omega: f64,
+    v_lin: Option<f64>,
+    opts: &ContactOptions,
+) -> Result<Option<ContactSolution>> {
+    let free_radius = tire.free_radius();
+    let mut prepared = Prepared::new(tire, omega, 0, opts)?;
+    let distance = match control {
+        Control::LoadedRadius(rl) => rl,
+        Control::Load(load) => {
+            // the point-load stiffness of the ring, as the nested load control starts
+            let k_point = tire.r / prepared.kernel.block(0, 0)[(0, 0)];
+            free_radius - load / k_point
+        }
+    };
+    let mut road = Road {
+        distance,
+        effective_radius: match rolling {
+            RollingRadius::Given(re) => re,
+            RollingRadius::Solve => free_radius - (free_radius - distance) / 3.0,
+        },
+        tip_shift: 0.0,
+    };
+    let free = Free {
+        load: match control {
+            Control::Load(load) => Some(load),
+            Control::LoadedRadius(_) => None,
+        },
+        rolling_radius: rolling == RollingRadius::Solve,
+        belt: None,
+    };
+    let mut state = ContactState::undeformed(prepared.grid.len);
+    let (mut total, mut last) = (0, 0);
+    let mut cache = None;
+    for _ in 0..=30 {
+        let problem = prepared.problem(tire.r);
+        let Ok(report) = problem.solve_bordered(
+            &mut road,
+            &mut state,
+            free,
+            opts.tol,
+            opts.max_iterations,
+            &mut cache,
+        ) else {
+            return Ok(None);
+        };
+        total += report.iterations;
+        last = report.iterations;
+        let Some(v) = v_lin else {
+            return Ok(finish(&problem, &road, &state, omega, tire, total, last));
+        };
+        let new_omega = v / road.effective_radius;
+        if (new_omega - omega).abs() <= 1e-12 * omega {
+            return Ok(finish(&problem, &road, &state, omega, tire, total, last));
+        }
+        omega = new_omega;
+        prepared.kernel = Kernel::build(tire, omega, &prepared.grid, 0, opts.n_max)?;
+    }
+    let _ = last;
+    Ok(None)
+}
+
+/// The solution of a converged bordered solve, or `None` when the contact bottoms out
+/// or has no interior edges (the nested drivers then name it).
+fn finish(
+    problem: &ContactProblem,
+    road: &Road,
+    state: &ContactState,
+    omega: f64,
+    tire: &Tire,
+    total: usize,
+    last: usize,
+) -> Option<ContactSolution> {
+    let bottomed = (0..problem.grid.len)
+        .any(|j| state.active[j] && problem.kinematics(road, j, &state.u[j]).0 <= 0.0);
+    if bottomed || problem.edges(road, state).is_none() {
+        return None;
+    }
+    Some(solution_of(problem, road, state, omega, tire, total, last))
+}

@@ -1,0 +1,294 @@
+//! The fast paths of issue #8 against independent references: the bordered Newton
+//! driver against the nested secant drivers, the implicit contact sensitivities
+//! against central differences of contact solves, the periodic start of the time
+//! stepping against the static start, the first-order expansion in tire fields
+//! against fresh setups, and the mean of a run-out trace in both solvers.
+
+use tirering_core::Tire;
+use tirering_core::contact::{
+    ContactOptions, ContactSolution, Control, RollingRadius, Speed, solve_contact,
+    solve_contact_nested,
+};
+use tirering_core::linear::{Expansion, LinearModel};
+use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
+use tirering_core::rolling::{RollingOptions, Start, simulate};
+use tirering_core::setup::Setup;
+
+fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) + abs
+}
+
+fn same_contact(a: &ContactSolution, b: &ContactSolution) {
+    assert!(close(a.fz, b.fz, 1e-9, 1e-9), "fz {} {}", a.fz, b.fz);
+    assert!(close(a.fx, b.fx, 1e-7, 1e-6), "fx {} {}", a.fx, b.fx);
+    assert!(close(a.my, b.my, 1e-7, 1e-7), "my {} {}", a.my, b.my);
+    assert!((a.loaded_radius - b.loaded_radius).abs() < 1e-11);
+    assert!((a.effective_radius - b.effective_radius).abs() < 1e-11);
+    assert!((a.contact_length - b.contact_length).abs() < 1e-10);
+    assert!((a.omega - b.omega).abs() <= 1e-11 * a.omega.max(1.0));
+    assert_eq!(a.active, b.active);
+    assert!(a.entry_shear.abs() < 1e-12 || b.entry_shear.abs() > 1e-9);
+}
+
+#[test]
+fn bordered_contact_equals_nested_drivers() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    let cases = [
+        (
+            Control::Load(4000.0),
+            RollingRadius::Solve,
+            Speed::Linear(120.0 / 3.6),
+        ),
+        (
+            Control::Load(4000.0),
+            RollingRadius::Solve,
+            Speed::Omega(0.0),
+        ),
+        (
+            Control::Load(2000.0),
+            RollingRadius::Solve,
+            Speed::Linear(60.0 / 3.6),
+        ),
+        (
+            Control::Load(6000.0),
+            RollingRadius::Solve,
+            Speed::Linear(200.0 / 3.6),
+        ),
+        (
+            Control::LoadedRadius(0.3165),
+            RollingRadius::Solve,
+            Speed::Linear(120.0 / 3.6),
+        ),
+        (
+            Control::Load(4000.0),
+            RollingRadius::Given(0.32),
+            Speed::Omega(100.0),
+        ),
+    ];
+    for (control, rolling, speed) in cases {
+        let fast = solve_contact(&tire, control, rolling, speed, &opts).unwrap();
+        let nested = solve_contact_nested(&tire, control, rolling, speed, &opts).unwrap();
+        same_contact(&fast, &nested);
+        if let Control::Load(l) = control {
+            assert!((fast.fz - l).abs() < 1e-8 * l, "{} {l}", fast.fz);
+        }
+        if rolling == RollingRadius::Solve {
+            assert!(fast.entry_shear.abs() < 1e-12, "{}", fast.entry_shear);
+        }
+        // fewer Newton iterations in all than the nested loops need
+        assert!(fast.total_iterations < nested.total_iterations);
+    }
+}
+
+#[test]
+fn bordered_setup_equals_nested_setup_and_jacobian_is_the_derivative() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    for kmh in [0.0, 20.0, 120.0, 200.0] {
+        let v = kmh / 3.6;
+        let fast = Setup::new(&tire, 4000.0, v, &opts).unwrap();
+        let nested = Setup::new_nested(&tire, 4000.0, v, &opts).unwrap();
+        assert!((fast.loaded_radius - nested.loaded_radius).abs() < 1e-11);
+        assert!((fast.effective_radius - nested.effective_radius).abs() < 1e-11);
+        assert!((fast.omega - nested.omega).abs() <= 1e-11 * fast.omega.max(1.0));
+        assert!((fast.q0 - nested.q0).norm() < 1e-11);
+        // belt on its springs: s = -x_b - R theta_b
+        let f = fast.contact_force;
+        assert!((f[1] - 4000.0).abs() < 1e-7, "{}", f[1]);
+        let cd = fast.jacobian_by_central_differences().unwrap();
+        let scale = cd.abs().max();
+        let err = (fast.jacobian - cd).abs().max();
+        assert!(
+            err < 1e-6 * scale,
+            "v {kmh}: |J - J_cd| = {err:e} of {scale:e}"
+        );
+    }
+}
+
+#[test]
+fn implicit_sensitivities_equal_central_differences() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    for kmh in [20.0, 120.0] {
+        let setup = Setup::new(&tire, 4000.0, kmh / 3.6, &opts).unwrap();
+        let a = LinearModel::new(&setup, 10).unwrap();
+        let b = LinearModel::by_central_differences(&setup, 10).unwrap();
+        for k in 0..=10 {
+            for (x, y) in [
+                (a.runout[k].0, b.runout[k].0),
+                (a.runout[k].1, b.runout[k].1),
+                (a.stiffness[k].0, b.stiffness[k].0),
+                (a.stiffness[k].1, b.stiffness[k].1),
+            ] {
+                // relative to the size of this order's sensitivity (sin terms of order
+                // 0 are zero on both sides)
+                let scale = y.norm();
+                assert!(
+                    (x - y).norm() <= 1e-6 * scale + 1e-300,
+                    "v {kmh} k {k}: {x:?} vs {y:?}"
+                );
+                assert!(x.iter().all(|v| v.is_finite()));
+            }
+            if k > 0 {
+                assert!(b.runout[k].0.norm() > 0.0, "the reference is not empty");
+            }
+        }
+    }
+}
+
+fn complex_harmonics(h: &[tirering_core::uniformity::Harmonic]) -> Vec<(f64, f64)> {
+    h.iter()
+        .map(|x| (x.amplitude * x.phase.cos(), x.amplitude * x.phase.sin()))
+        .collect()
+}
+
+#[test]
+fn periodic_start_reaches_the_same_harmonics_as_the_static_start() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    for kmh in [20.0, 120.0, 200.0] {
+        let setup = Setup::new(&tire, 4000.0, kmh / 3.6, &opts).unwrap();
+        // 0.2 mm: the contact nearly linear; 1 mm: its non-linearity matters (H2 of a
+        // pure order-1 run-out is its signature)
+        for (amplitude, angle) in [(0.2e-3, 0.0), (1e-3, 1.5)] {
+            let nu = NonUniformity {
+                runout: Fourier::harmonic(1, amplitude, angle),
+                unbalance: Some(Unbalance {
+                    mass: 0.015,
+                    angle: 0.0,
+                    radius: None,
+                }),
+                ..NonUniformity::uniform()
+            };
+            let run = |start| {
+                let ro = RollingOptions {
+                    start,
+                    ..RollingOptions::default()
+                };
+                simulate(&setup, &nu, &ro).unwrap()
+            };
+            let stat = run(Start::Static);
+            let per = run(Start::Periodic);
+            assert!(per.revolutions <= stat.revolutions, "{kmh} km/h");
+            // the steady criterion's scale: the largest harmonic of Fz, Fx and My / R;
+            // each run is within about steady_tol x scale of the steady state
+            let tol = RollingOptions::default().steady_tol;
+            let scale = [
+                (&stat.fz_harmonics.1, 1.0),
+                (&stat.fx_harmonics.1, 1.0),
+                (&stat.my_harmonics.1, 1.0 / tire.r),
+            ]
+            .iter()
+            .flat_map(|(h, w)| h.iter().map(move |x| x.amplitude * w))
+            .fold(0.0, f64::max);
+            for (a, b) in [
+                (&stat.fz_harmonics.1, &per.fz_harmonics.1),
+                (&stat.fx_harmonics.1, &per.fx_harmonics.1),
+            ] {
+                for ((xa, ya), (xb, yb)) in
+                    complex_harmonics(a).into_iter().zip(complex_harmonics(b))
+                {
+                    let d = (xa - xb).hypot(ya - yb);
+                    assert!(
+                        d <= 2.0 * tol * scale,
+                        "{kmh} km/h, {amplitude} m: harmonic differs by {d} of {scale}"
+                    );
+                }
+            }
+            assert!(close(stat.fz_harmonics.0, per.fz_harmonics.0, 1e-7, 0.0));
+            if amplitude > 0.5e-3 {
+                assert!(stat.fz_harmonics.1[1].amplitude > 1e-3 * stat.fz_harmonics.1[0].amplitude);
+            }
+        }
+    }
+}
+
+#[test]
+fn mean_of_a_runout_trace_shifts_the_mean_force_in_both_solvers() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    let setup = Setup::new(&tire, 4000.0, 120.0 / 3.6, &opts).unwrap();
+    let model = LinearModel::new(&setup, 10).unwrap();
+    let mut runout = Fourier::harmonic(1, 0.2e-3, 0.0);
+    let base = NonUniformity {
+        runout: runout.clone(),
+        ..NonUniformity::uniform()
+    };
+    runout.cos[0] = 0.1e-3;
+    let shifted = NonUniformity {
+        runout,
+        ..NonUniformity::uniform()
+    };
+    let fast0 = model.response(&base).unwrap();
+    let fast1 = model.response(&shifted).unwrap();
+    let ro = RollingOptions::default();
+    let time0 = simulate(&setup, &base, &ro).unwrap();
+    let time1 = simulate(&setup, &shifted, &ro).unwrap();
+    let d_fast = fast1.fz.0 - fast0.fz.0;
+    let d_time = time1.fz_harmonics.0 - time0.fz_harmonics.0;
+    // a thicker tread under a fixed spindle pushes harder: ~ the tangent stiffness x 0.1 mm
+    assert!(d_time > 20.0 && d_time < 40.0, "{d_time}");
+    assert!(
+        close(d_fast, d_time, 0.02, 0.0),
+        "fast {d_fast} time {d_time}"
+    );
+    // and no harmonic moves
+    for (a, b) in fast0.fz.1.iter().zip(&fast1.fz.1) {
+        assert_eq!(a.amplitude, b.amplitude);
+    }
+    let h0 = time0.fz_harmonics.1[0].amplitude;
+    let h1 = time1.fz_harmonics.1[0].amplitude;
+    assert!(close(h0, h1, 0.01, 0.0), "{h0} {h1}");
+}
+
+#[test]
+fn first_order_expansion_in_tire_fields_matches_fresh_setups_to_second_order() {
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    let fields = vec![
+        "k_u".to_string(),
+        "k_tread_n".to_string(),
+        "k_bz".to_string(),
+    ];
+    let speed = 120.0 / 3.6;
+    let expansion = Expansion::new(&tire, 4000.0, speed, 10, &fields, &opts).unwrap();
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 0.0,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    };
+    let mut errors = Vec::new();
+    for f in [0.04, 0.02] {
+        let rel = [f, -0.5 * f, 0.7 * f];
+        let mut t = tire;
+        for (name, x) in fields.iter().zip(&rel) {
+            t.set(name, tire.get(name).unwrap() * (1.0 + x)).unwrap();
+        }
+        let fresh = LinearModel::new(&Setup::new(&t, 4000.0, speed, &opts).unwrap(), 10)
+            .unwrap()
+            .response(&nu)
+            .unwrap();
+        let expanded = expansion.model(&rel).unwrap().response(&nu).unwrap();
+        let base = LinearModel::new(&Setup::new(&tire, 4000.0, speed, &opts).unwrap(), 10)
+            .unwrap()
+            .response(&nu)
+            .unwrap();
+        let change = (fresh.fz.1[0].amplitude - base.fz.1[0].amplitude).abs();
+        let err = (fresh.fz.1[0].amplitude - expanded.fz.1[0].amplitude).abs();
+        assert!(
+            err < 0.05 * change,
+            "f {f}: error {err} of a change {change}"
+        );
+        let err_fx = (fresh.fx.1[0].amplitude - expanded.fx.1[0].amplitude).abs();
+        assert!(err_fx < 1e-3 * fresh.fx.1[0].amplitude, "{err_fx}");
+        errors.push(err);
+    }
+    // second order: halving the scatter quarters the error
+    let ratio = errors[0] / errors[1];
+    assert!(ratio > 3.0 && ratio < 5.0, "{ratio}");
+}
