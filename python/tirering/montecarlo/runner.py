@@ -190,7 +190,8 @@ def run(
             outputs=tuple(study.output_columns()),
             limits=dict(study.limits),
         )
-        target = str(out)
+        # absolute, so a worker with another working directory writes to the same place
+        target = str(out) if "://" in str(out) else str(Path(out).resolve())
         found = dataset.prepare(target, info)
         todo = []
         for i, a, b in chunks:
