@@ -16,8 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import shutil
+import threading
 import time
 from pathlib import Path
 
@@ -33,6 +35,30 @@ BYTES_PER_ROW = 200  # measured at 10^6 samples: ~190 B per row (snappy Parquet)
 
 def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+
+
+def vm_hwm_mb(pid: int) -> float:
+    """Peak resident memory of a process so far (VmHWM), MB."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    return math.nan
+
+
+def sample_progress(log: Path, out: Path, pids: list[int], stop: threading.Event) -> None:
+    """Every 15 s, append the peak RSS so far of the client and workers and the parts on
+    disk to ``log`` (figures survive a run stopped before the end)."""
+    t0 = time.perf_counter()
+    while not stop.wait(15.0):
+        parts = sum(1 for _ in out.glob("speed_kmh=*/chunk-*.parquet"))
+        row = {
+            "t_s": round(time.perf_counter() - t0, 1),
+            "parts": parts,
+            "client_hwm_mb": vm_hwm_mb(os.getpid()),
+            "worker_hwm_mb": [vm_hwm_mb(p) for p in pids],
+        }
+        with log.open("a") as f:
+            f.write(json.dumps(row) + "\n")
 
 
 def main() -> None:
@@ -61,6 +87,10 @@ def main() -> None:
         ) as cluster,
         Client(cluster) as client,
     ):
+        pids = list(client.run(os.getpid).values())
+        stop = threading.Event()
+        log = Path(str(out) + ".progress.jsonl")
+        threading.Thread(target=sample_progress, args=(log, out, pids, stop), daemon=True).start()
         t0 = time.perf_counter()
         result = mc.run(
             study,
@@ -76,6 +106,7 @@ def main() -> None:
         figures["wall_s"] = time.perf_counter() - t0
         workers = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
         figures["worker_peak_rss_mb"] = sorted(workers.values())
+        stop.set()
     assert isinstance(result, mc.StudyResult)
     figures["rows"] = result.rows
     figures["bytes"] = result.bytes
