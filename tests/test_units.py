@@ -314,3 +314,41 @@ def test_speed_sweep_reports_a_phase_for_every_order(tire):
         [fast[f"fz_h{k}_phase"].iloc[0] for k in range(1, 5)], ref.harmonics("fz").phase
     )
     assert fast.ok.all() and (fast.error == "").all()
+
+
+# ------------------------------------------------------------------ found by tests/test_fuzz.py
+
+
+def test_absurd_tire_magnitudes_are_refused(tire):
+    """A finite but absurd field (p0 = 1e308 Pa) used to give k_n = inf."""
+    _raises(lambda: tire.replace(p0=1e308), "p0", "1e+12")
+    _raises(lambda: tire.replace(h=1e-300), "h", "1e-09")
+    assert tire.replace(c_u=0.0).c_u == 0.0  # zero stays allowed where SPEC §8 allows it
+
+
+def test_spin_is_bounded_by_the_speed_limit(tire):
+    top = 400.0 / 3.6 / tire.R
+    _raises(lambda: tr.modal_coefficients(tire, 5, omega=1e308), "omega")
+    _raises(lambda: tr.natural_frequencies(tire, 5, omega=1.01 * top), "omega", "rad/s")
+    _raises(lambda: tr.solve_contact(tire, 4000.0, omega=1e6), "omega")
+    assert np.all(np.isfinite(tr.natural_frequencies(tire, 50, omega=top).to_numpy()))
+
+
+def test_modal_block_is_periodic_in_delta_even_for_huge_delta(tire):
+    """T(delta) is 2 pi periodic; delta = 1e308 used to return NaN."""
+    for k in (1, 7, -3):
+        np.testing.assert_allclose(
+            tr.modal_block(tire, 0.3 + 2 * np.pi * k), tr.modal_block(tire, 0.3), rtol=1e-9
+        )
+    big = 1e308
+    np.testing.assert_allclose(
+        tr.modal_block(tire, big), tr.modal_block(tire, math.remainder(big, 2 * np.pi)), rtol=1e-12
+    )
+
+
+def test_solve_contact_needs_exactly_one_of_load_and_loaded_radius(tire):
+    _raises(lambda: tr.solve_contact(tire), "load", "exactly one")
+    _raises(lambda: tr.solve_contact(tire, 4000.0, loaded_radius=0.32), "load", "exactly one")
+    _raises(lambda: tr.load_deflection(tire, [None]), "load")
+    _raises(lambda: tr.natural_frequencies(None), "tire")
+    _raises(lambda: tr.steady_harmonics("paper", 60.0), "tire")

@@ -114,24 +114,37 @@ def solve_contact(
     realistic tread stiffness (kept to show it). Raises ParameterError for bad input
     (including loads that lift off or bottom out the tread) and ConvergenceError.
     """
+    tire = units.tire(tire)
     kwargs: dict[str, Any] = {}
+    if (load is None) == (loaded_radius is None):
+        raise parameter_error(
+            "load", load, "exactly one of `load` (N) and `loaded_radius` (m), a finite number"
+        )
     if load is not None:
-        kwargs["load"] = require_real("load", load, "finite and > 0 N")
+        kwargs["load"] = require_real("load", load, "finite and > 0 N", lambda v: v > 0)
     if loaded_radius is not None:
-        kwargs["loaded_radius"] = require_real("loaded_radius", loaded_radius, "finite and > 0 m")
+        kwargs["loaded_radius"] = require_real(
+            "loaded_radius", loaded_radius, "finite and > 0 m", lambda v: v > 0
+        )
     if omega is not None and speed_kmh is not None:
         raise parameter_error("speed_kmh", speed_kmh, "not together with omega")
     if omega is not None:
-        kwargs["omega"] = require_real("omega", omega, "finite and >= 0 rad/s")
+        top = units.max_omega(tire)
+        kwargs["omega"] = require_real(
+            "omega", omega, f"finite, >= 0 and <= {top:.4g} rad/s", lambda v: 0 <= v <= top
+        )
     if speed_kmh is not None:
         kwargs["speed"] = units.speed_kmh(speed_kmh) * KMH
     if effective_radius is not None:
         kwargs["effective_radius"] = require_real(
-            "effective_radius", effective_radius, "finite and > 0 m"
+            "effective_radius", effective_radius, "finite and > 0 m", lambda v: v > 0
         )
-    n_max = require_int("n_max", n_max, "an integer 8..2000", lambda v: v >= 0)
+    n_max = units.n_max(n_max)
     max_iterations = require_int(
-        "max_iterations", max_iterations, "an integer >= 1", lambda v: v >= 1
+        "max_iterations",
+        max_iterations,
+        f"an integer 1..{units.MAX_ITERATIONS}",
+        lambda v: 1 <= v <= units.MAX_ITERATIONS,
     )
     if not isinstance(tread_moment, bool | np.bool_):
         raise parameter_error("tread_moment", tread_moment, "True or False")
@@ -139,8 +152,8 @@ def solve_contact(
         raise parameter_error("method", method, f"one of {METHODS}")
     d = _tirering.solve_contact(
         tire,
-        window=require_real("window", window, "0 < window <= pi/2 rad"),
-        node_spacing=require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        window=units.window(window),
+        node_spacing=units.node_spacing(node_spacing),
         n_max=n_max,
         tread_moment=bool(tread_moment),
         tol=require_real("tol", tol, "finite and > 0", lambda v: v > 0),

@@ -2,36 +2,40 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 
-from . import _tirering
-from .errors import require_int, require_real
+from . import _tirering, units
+from .errors import require_real
 from .tire import Tire
 
 
-def _check_omega(omega: float) -> float:
-    return require_real("omega", omega, "finite and >= 0 rad/s", lambda v: v >= 0)
+def _check_omega(omega: float, tire: Tire | None = None) -> float:
+    """A spin speed (rad/s) >= 0 and, given the tire, at most the spin of
+    :data:`units.SPEED_KMH_MAX` at the ring radius R."""
+    top = units.max_omega(tire) if tire is not None else math.inf
+    return require_real(
+        "omega", omega, f"finite, >= 0 and <= {top:.4g} rad/s", lambda v: 0 <= v <= top
+    )
 
 
 def _modes(name: str, n: int, low: int) -> int:
     """A mode-number bound as an int in low..2000 (SPEC §8)."""
-    return require_int(name, n, f"an integer {low}..2000", lambda v: low <= v <= 2000)
+    return units.n_max(n, (low, units.N_MAX_KERNEL[1]), name)
 
 
 def _grid(window: float, node_spacing: float) -> tuple[float, float]:
-    return (
-        require_real("window", window, "0 < window <= pi/2 rad", lambda v: 0 < v <= np.pi / 2),
-        require_real(
-            "node_spacing", node_spacing, "1e-4 <= node_spacing <= 5e-3 m", lambda v: v > 0
-        ),
-    )
+    return units.window(window), units.node_spacing(node_spacing)
 
 
 def modal_coefficients(tire: Tire, n_max: int = 10, omega: float = 0.0) -> pd.DataFrame:
     """m_n, g_n, c_n, k_n (per unit circumferential length) for n = 0..n_max at spin
     speed ``omega`` (rad/s), as a DataFrame with columns n, m, g, c, k."""
-    d = _tirering.modal_coefficients(tire, _modes("n_max", n_max, 0), _check_omega(omega))
+    d = _tirering.modal_coefficients(
+        units.tire(tire), _modes("n_max", n_max, 0), _check_omega(omega, tire)
+    )
     return pd.DataFrame({k: d[k] for k in ("n", "m", "g", "c", "k")})
 
 
@@ -42,7 +46,9 @@ def natural_frequencies(tire: Tire, n_max: int = 6, omega: float = 0.0) -> pd.Da
     f_fix_bwd (fixed frame, (S_n - a_n) + n omega and (S_n + a_n) - n omega). The
     fixed-frame backward wave turns negative above the mode's critical speed.
     """
-    d = _tirering.wave_frequencies(tire, _modes("n_max", n_max, 0), _check_omega(omega))
+    d = _tirering.wave_frequencies(
+        units.tire(tire), _modes("n_max", n_max, 0), _check_omega(omega, tire)
+    )
     two_pi = 2.0 * np.pi
     return pd.DataFrame(
         {
@@ -69,8 +75,8 @@ def flexibility_matrix(
 
     ``U = T @ Q`` with ``Q = [F_r/R, F_t/R, M/R^2]`` per node (SPEC §3)."""
     return _tirering.flexibility_matrix(
-        tire,
-        _check_omega(omega),
+        units.tire(tire),
+        _check_omega(omega, tire),
         _modes("n_min", n_min, 0),
         _modes("n_max", n_max, 8),
         *_grid(window, node_spacing),
@@ -82,9 +88,10 @@ def modal_block(
 ) -> np.ndarray:
     """The 3x3 block T(delta) of the flexibility kernel by the direct modal sum."""
     return _tirering.modal_block(
-        tire,
-        _check_omega(omega),
-        require_real("delta", delta, "finite (rad)"),
+        units.tire(tire),
+        _check_omega(omega, tire),
+        # T is 2 pi periodic in delta: reduce exactly (a huge delta would lose cos/sin)
+        math.remainder(require_real("delta", delta, "finite (rad)"), 2 * math.pi),
         _modes("n_min", n_min, 0),
         _modes("n_max", n_max, 8),
     )
@@ -92,4 +99,4 @@ def modal_block(
 
 def point_load_stiffness(tire: Tire, n_max: int = 100) -> float:
     """Radial stiffness of the standalone ring (rim fixed) under a point load, R / T_uu(0) (N/m)."""
-    return tire.R / float(modal_block(tire, 0.0, n_max=n_max)[0, 0])
+    return units.tire(tire).R / float(modal_block(tire, 0.0, n_max=n_max)[0, 0])

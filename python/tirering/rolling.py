@@ -219,35 +219,56 @@ def _options(
     node_spacing: float,
     start: str = "periodic",
 ) -> dict[str, Any]:
-    """Time-stepping options as the core reads them; bounds beyond these are the core's."""
+    """Time-stepping options as the core reads them, within SPEC §8's bounds."""
     if start not in ("periodic", "static"):
         raise parameter_error("start", start, "'periodic' or 'static'")
-    for name, v in (
-        ("revolutions", revolutions),
-        ("max_revolutions", max_revolutions),
-        ("n_max", n_max),
-    ):
-        require_int(name, v, "a non-negative integer", lambda v: v >= 0)
+    top = units.MAX_REVOLUTIONS
+    revolutions = require_int(
+        "revolutions", revolutions, f"an integer 1..{top}", lambda v: 1 <= v <= top
+    )
+    max_revolutions = require_int(
+        "max_revolutions", max_revolutions, f"an integer 0..{top}", lambda v: 0 <= v <= top
+    )
     if dt is not None:
-        dt = require_real("dt", dt, "a positive number of seconds or None", lambda v: v > 0)
+        dt = require_real(
+            "dt", dt, f"a time step >= {units.DT_MIN:g} s or None", lambda v: v >= units.DT_MIN
+        )
     if not isinstance(contact, bool | np.bool_):
         raise parameter_error("contact", contact, "True or False")
     return {
         "dt": dt,
-        "revolutions": int(revolutions),
+        "revolutions": revolutions,
         "steady_tol": require_real("steady_tol", steady_tol, "finite and > 0", lambda v: v > 0),
-        "max_revolutions": int(max_revolutions),
-        "n_harmonics": _n_harmonics(n_harmonics),
+        "max_revolutions": max_revolutions,
+        "n_harmonics": units.n_harmonics(n_harmonics),
         "with_contact": bool(contact),
-        "n_max": int(n_max),
-        "window": require_real("window", window, "0 < window <= pi/2 rad"),
-        "node_spacing": require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        "n_max": units.n_max(n_max),
+        "window": units.window(window),
+        "node_spacing": units.node_spacing(node_spacing),
         "periodic_start": start == "periodic",
     }
 
 
+def _check_steps(tire: Tire, speed_kmh: float, opts: Mapping[str, Any]) -> None:
+    """Refuse a run whose analysed revolutions alone exceed SPEC §8's 10^7 time steps
+    (the default dt is at most 1e-4 s), before anything is allocated."""
+    dt = opts["dt"] if opts["dt"] is not None else 1e-4
+    period = 2 * np.pi * tire.free_radius / (speed_kmh * KMH)
+    steps = (opts["revolutions"] + 1) * period / dt
+    if steps > units.MAX_STEPS:
+        slowest = (
+            (opts["revolutions"] + 1) * 2 * np.pi * tire.free_radius / (units.MAX_STEPS * dt * KMH)
+        )
+        raise parameter_error(
+            "speed_kmh",
+            speed_kmh,
+            f">= {slowest:.3g} km/h with dt = {dt:g} s and {opts['revolutions']} analysed"
+            f" revolutions (at most {units.MAX_STEPS:.0e} time steps per call)",
+        )
+
+
 def _n_harmonics(n: Any) -> int:
-    return require_int("n_harmonics", n, "an integer 1..50", lambda v: 1 <= v <= 50)
+    return units.n_harmonics(n)
 
 
 def _speed(speed_kmh: Any) -> float:
@@ -316,6 +337,7 @@ def simulate_cases(
     """Simulate several non-uniformity cases at one speed, sharing the coupled setup,
     in parallel in the core. A failed case is returned as its exception; the others
     are kept. Input that is wrong for every case (tire, speed, load, options) raises."""
+    tire = units.tire(tire)
     speed = _speed(speed_kmh)
     load = _load(load)
     opts = _options(
@@ -330,6 +352,7 @@ def simulate_cases(
         node_spacing,
         start,
     )
+    _check_steps(tire, speed, opts)
     if isinstance(cases, Case | str) or not isinstance(cases, Sequence):
         raise parameter_error("cases", cases, "a sequence of tirering.Case")
     checked: list[Case | Exception] = []
@@ -463,6 +486,7 @@ def speed_sweep(
     options ``dt`` .. ``node_spacing`` apply), ``"fast"`` uses the linearised model
     (:func:`steady_harmonics`). A failed speed or case is recorded with ``ok=False`` and
     its ``error``; the others are kept."""
+    tire = units.tire(tire)
     if method not in METHODS:
         raise parameter_error("method", method, f"one of {METHODS}")
     load = _load(load)
@@ -602,14 +626,13 @@ def static_state(
     force and Jacobian, the tangent vertical stiffness at the fixed spindle (N/m) and
     the coupled belt frequencies (Hz)."""
     speed = units.speed_kmh(speed_kmh, allow_zero=True)
-    require_int("n_max", n_max, "an integer 8..2000", lambda v: 8 <= v <= 2000)
     d = _tirering.rolling_setup(
-        tire,
+        units.tire(tire),
         _load(load),
         speed * KMH,
-        n_max=int(n_max),
-        window=require_real("window", window, "0 < window <= pi/2 rad"),
-        node_spacing=require_real("node_spacing", node_spacing, "0 < node_spacing <= 0.005 m"),
+        n_max=units.n_max(n_max),
+        window=units.window(window),
+        node_spacing=units.node_spacing(node_spacing),
     )
     return StaticState(
         load=float(d["load"]),
@@ -671,4 +694,6 @@ def steady_harmonics(
         mounting_angle,
         mounting_angle_deg,
     )
-    return _steady(tire, _speed(speed_kmh), _load(load), case, _n_harmonics(n_harmonics))
+    return _steady(
+        units.tire(tire), _speed(speed_kmh), _load(load), case, _n_harmonics(n_harmonics)
+    )

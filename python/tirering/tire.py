@@ -15,6 +15,10 @@ from . import _tirering
 from .errors import as_real, parameter_error
 from .tir import rigid_ring_from_tir
 
+#: Magnitudes (SI) a non-zero Tire field may have: beyond them products of fields
+#: overflow or underflow in the modal sums, and no tire is that far off.
+MAGNITUDE = (1e-9, 1e12)
+
 #: Field name -> (unit, description), in declaration order.
 FIELD_DOCS: dict[str, tuple[str, str]] = {
     "b": ("m", "ring width"),
@@ -85,6 +89,13 @@ class Tire:
                 raise parameter_error(f.name, getattr(self, f.name), "a real number")
             object.__setattr__(self, f.name, value)
         _tirering.validate_tire(self)
+        lo, hi = MAGNITUDE
+        for key in FIELD_DOCS:
+            v = abs(getattr(self, key))
+            if v != 0.0 and not lo <= v <= hi:
+                raise parameter_error(
+                    key, getattr(self, key), f"0 or {lo:g} <= |value| <= {hi:g} (SI units)"
+                )
 
     @classmethod
     def paper_205_55r16(cls) -> Tire:

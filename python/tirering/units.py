@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import parameter_error, require_real
+from .errors import parameter_error, require_int, require_real
 
 #: m/s per km/h.
 KMH = 1.0 / 3.6
@@ -62,3 +62,64 @@ def angle(name: str, value: Any = None, degrees: Any = None) -> float:
 def length_hint(value: float) -> str:
     """The hint for a length in m that looks like one in mm."""
     return f"{value:g} looks like mm: give metres, {value:g}e-3"
+
+
+# ---------------------------------------------------------------- size bounds (SPEC §8)
+# Checked in Python before the core allocates anything.
+
+#: Modes of the kernel and the contact (a frequency listing may start at 0).
+N_MAX_KERNEL = (8, 2000)
+N_MAX_LISTING = (0, 2000)
+#: Arc length R dphi between contact nodes (m).
+NODE_SPACING = (1e-4, 5e-3)
+#: Largest half-width of the contact window (rad).
+WINDOW_MAX = math.pi / 2
+#: Harmonic orders reported.
+HARMONICS = (1, 50)
+#: Smallest time step (s) and most time steps of one call.
+DT_MIN = 1e-7
+MAX_STEPS = 10**7
+#: Most Newton iterations of one contact solve.
+MAX_ITERATIONS = 10_000
+#: Most revolutions of one rolling run (transient and analysed).
+MAX_REVOLUTIONS = 100_000
+
+
+def n_max(value: Any, bounds: tuple[int, int] = N_MAX_KERNEL, name: str = "n_max") -> int:
+    """A mode-number bound within ``bounds``."""
+    lo, hi = bounds
+    return require_int(name, value, f"an integer {lo}..{hi}", lambda v: lo <= v <= hi)
+
+
+def window(value: Any) -> float:
+    """Half-width of the contact node window (rad), 0 < window <= pi/2."""
+    return require_real("window", value, "0 < window <= pi/2 rad", lambda v: 0 < v <= WINDOW_MAX)
+
+
+def node_spacing(value: Any) -> float:
+    """Largest arc length between contact nodes (m), 1e-4..5e-3."""
+    lo, hi = NODE_SPACING
+    return require_real(
+        "node_spacing", value, f"{lo:g} <= node_spacing <= {hi:g} m", lambda v: lo <= v <= hi
+    )
+
+
+def n_harmonics(value: Any) -> int:
+    """Number of harmonic orders reported, 1..50."""
+    lo, hi = HARMONICS
+    return require_int("n_harmonics", value, f"an integer {lo}..{hi}", lambda v: lo <= v <= hi)
+
+
+def tire(value: Any) -> Any:
+    """``value`` if it is a :class:`tirering.Tire`, else a ParameterError."""
+    from .tire import Tire
+
+    if not isinstance(value, Tire):
+        raise parameter_error("tire", type(value).__name__, "a tirering.Tire")
+    return value
+
+
+def max_omega(tire: Any) -> float:
+    """Highest spin (rad/s) accepted for ``tire``: :data:`SPEED_KMH_MAX` at the ring
+    radius R (a little above that speed at the tread)."""
+    return SPEED_KMH_MAX * KMH / float(tire.R)
