@@ -352,3 +352,23 @@ def test_solve_contact_needs_exactly_one_of_load_and_loaded_radius(tire):
     _raises(lambda: tr.load_deflection(tire, [None]), "load")
     _raises(lambda: tr.natural_frequencies(None), "tire")
     _raises(lambda: tr.steady_harmonics("paper", 60.0), "tire")
+
+
+def test_diverging_substitution_reports_a_finite_residual(tire, nominal_contact):
+    """Plain substitution diverges (SPEC §4); its ConvergenceError used to carry an
+    infinite residual. It now stops once the iterate moves by metres."""
+    with pytest.raises(tr.ConvergenceError) as info:
+        tr.solve_contact(
+            tire,
+            loaded_radius=nominal_contact.loaded_radius,
+            effective_radius=nominal_contact.effective_radius,
+            method="substitution",
+        )
+    e = info.value
+    assert math.isfinite(e.residual) and e.residual >= 1.0
+    assert 0 < e.iterations < 50  # stopped on divergence, not at the iteration limit
+
+
+@pytest.fixture(scope="module")
+def nominal_contact(tire):
+    return tr.solve_contact(tire, 4000.0)

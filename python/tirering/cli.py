@@ -972,6 +972,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: error: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # a defect, still answered in one line
+        text = " ".join(str(e).split())
+        print(
+            f"{PROG}: error: unexpected {type(e).__name__}: {text} (please report)", file=sys.stderr
+        )
+        return 2
     return 0
 
 

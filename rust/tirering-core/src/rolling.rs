@@ -325,6 +325,8 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         b.push(*q);
     }
     let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
+    // change of the harmonics between the last two revolutions (N), for the report
+    let mut last_change = f64::INFINITY;
     let mut steady_at: Option<usize> = None;
     let mut rev = 0;
     let mut step = 0usize;
@@ -370,6 +372,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
             }
             // absolute floor: 1e-8 of the load, the level of the contact tolerance
             // (1e-10 m against a contact stiffness of ~3e5 N/m)
+            last_change = diff;
             if rev >= 3 && diff <= opts.steady_tol * scale + 1e-8 * setup.load {
                 steady_at = Some(rev);
             }
@@ -380,7 +383,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         return Err(Error::NoConvergence {
             what: "steady state of the rolling simulation".into(),
             iterations: rev,
-            residual: f64::NAN,
+            residual: last_change,
         });
     };
     let a = s * per_rev;

@@ -64,6 +64,9 @@ pub struct SolveReport {
     pub residual: f64,
 }
 
+/// A change of the iterate above this (m) is divergence, not a contact state.
+const DIVERGED: f64 = 1.0;
+
 /// max over nodes of |a - b| (rotations counted as R dbeta); infinite if any entry
 /// is not finite, so that a diverging iterate can never pass for a converged one.
 pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) -> f64 {
@@ -195,11 +198,21 @@ impl<'a> ContactProblem<'a> {
             };
             let u_new = self.displacements(&nodes, &q);
             let du = max_change(&u_new, &state.u, r);
+            if du.is_nan() || du > DIVERGED {
+                // Diverged (plain substitution): no contact state moves by metres. Stop
+                // with a finite residual: this change, or at least DIVERGED once the
+                // iterate is no longer finite.
+                return Err(SolveFailure::NoConvergence {
+                    iterations: iteration,
+                    residual: if du.is_finite() {
+                        du
+                    } else {
+                        last_du.max(DIVERGED)
+                    },
+                });
+            }
             state.u = u_new;
             last_du = du;
-            if !du.is_finite() {
-                break;
-            }
             let mut proposed = self.active_set(road, &state.u);
             // A node that keeps flipping has no consistent state in this model: in
             // contact its tangential (adhesion) force lifts it off, released it
