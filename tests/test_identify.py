@@ -328,6 +328,7 @@ def test_bad_arguments_raise_parameter_error(tire, good):
         ({"orders": (0,)}, "orders"),
         ({"model_error": -0.1}, "model_error"),
         ({"known": 3.0}, "known"),
+        ({"known": tr.Unbalance(0.01, 0.0, radius=0.3)}, "known.unbalance.radius"),
     ]
     for kw, name in cases:
         args = {"load": LOAD, **kw}

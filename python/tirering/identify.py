@@ -421,17 +421,23 @@ def _known_phasors(
             if k < len(f.cos):
                 add(src, k, complex(f.cos[k], f.sin[k]))
 
+    def unbalance(u: Unbalance) -> None:
+        if u.radius is not None:  # G holds the unbalance at the run's nominal R_e
+            raise parameter_error(
+                "known.unbalance.radius", u.radius, "None (at the nominal rolling radius)"
+            )
+        add("unbalance", 1, u.mass * complex(math.cos(u.angle), math.sin(u.angle)))
+
     for it in items:
         if isinstance(it, Unbalance):
-            add("unbalance", 1, it.mass * complex(math.cos(it.angle), math.sin(it.angle)))
+            unbalance(it)
         elif isinstance(it, StiffnessVariation):
             fourier("stiffness_variation", it)
         elif isinstance(it, Runout):
             fourier("runout", it)
         elif isinstance(it, Case):
             if it.unbalance is not None:
-                u = it.unbalance
-                add("unbalance", 1, u.mass * complex(math.cos(u.angle), math.sin(u.angle)))
+                unbalance(it.unbalance)
             counterbalance = counterbalance or it.counterbalance
             if it.runout is not None:
                 fourier("runout", it.runout)
