@@ -841,7 +841,7 @@ def identify(
         x1 = sols[1]["x"]
         m_est = abs(complex(x1[2 * i], x1[2 * i + 1]) + known_z.get(("unbalance", 1), 0j))
         m_est = min(m_est, 1.0)  # a confounded group's minimum-norm value may be large
-        if math.isclose(m_est, m_ref, rel_tol=1e-6, abs_tol=1e-9):
+        if math.isclose(m_est, m_ref, rel_tol=1e-4, abs_tol=1e-9):
             break
         m_ref = m_est
         sols, names_k = solve(m_ref)
