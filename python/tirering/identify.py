@@ -833,7 +833,7 @@ def identify(
     sols, names_k = solve(m_ref)
     # the unbalance mass also sits in the mass matrix: rebuild G with the estimated mass
     # (the per-speed linear models are cached, so a rebuild costs only the unit-source
-    # responses); a second rebuild takes the mass to ~1e-9 relative
+    # responses); repeated (at most 3 times) until the mass moves by < 1e-4 relative
     for _ in range(3):
         if not (1 in orders and "unbalance" in names_k[1]):
             break
