@@ -30,11 +30,7 @@ fn benches(c: &mut Criterion) {
     .unwrap();
     let prepared = Prepared::new(&tire, omega, 0, &opts).unwrap();
     let problem = prepared.problem(tire.r);
-    let road = Road {
-        distance: nominal.loaded_radius,
-        effective_radius: nominal.effective_radius,
-        tip_shift: 0.0,
-    };
+    let road = Road::new(nominal.loaded_radius, nominal.effective_radius, None);
     c.bench_function("contact_newton_cold_4kN", |b| {
         b.iter(|| {
             let mut state = ContactState::undeformed(grid.len);

@@ -9,9 +9,10 @@ Quick use::
     c = tr.solve_contact(tire, load=4000.0, omega=0.0)
 """
 
-from .contact import ContactResult, load_deflection, solve_contact
+from .contact import ContactResult, load_deflection, solve_contact, tread_kinematics
 from .errors import ConvergenceError, ParameterError
 from .identify import Identification, identify, read_measurements
+from .machine import HSU_DRUM_RADIUS, LSU_DRUM_RADIUS, Machine, min_drum_radius
 from .modal import (
     flexibility_matrix,
     modal_block,
@@ -40,6 +41,11 @@ __all__ = [
     "Identification",
     "identify",
     "read_measurements",
+    "HSU_DRUM_RADIUS",
+    "LSU_DRUM_RADIUS",
+    "Machine",
+    "min_drum_radius",
+    "tread_kinematics",
     "Case",
     "Runout",
     "SimulationResult",

@@ -22,6 +22,8 @@ __all__ = [
     "modal_block",
     "flexibility_matrix",
     "solve_contact",
+    "tread_kinematics",
+    "min_drum_radius",
     "fourier_from_samples",
     "rolling_setup",
     "simulate_cases",
@@ -62,7 +64,22 @@ def solve_contact(
     tol: float = 1e-10,
     max_iterations: int = 50,
     method: str = "newton",
+    drum_radius: float | None = None,
+    direction: str = "forward",
 ) -> dict[str, Any]: ...
+def tread_kinematics(
+    tire: Any,
+    phi: npt.NDArray[np.float64],
+    loaded_radius: float,
+    effective_radius: float,
+    *,
+    drum_radius: float | None = None,
+    u_b: npt.NDArray[np.float64] | None = None,
+    v_b: npt.NDArray[np.float64] | None = None,
+    beta: npt.NDArray[np.float64] | None = None,
+    window: float = 0.4,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def min_drum_radius(tire: Any, window: float = 0.4) -> float: ...
 def fourier_from_samples(
     values: npt.NDArray[np.float64],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
@@ -77,6 +94,8 @@ def rolling_setup(
     tread_moment: bool = True,
     tol: float = 1e-10,
     max_iterations: int = 50,
+    drum_radius: float | None = None,
+    direction: str = "forward",
 ) -> dict[str, Any]: ...
 def simulate_cases(
     tire: Any,
@@ -97,6 +116,8 @@ def simulate_cases(
     tol: float = 1e-10,
     max_iterations: int = 50,
     periodic_start: bool = True,
+    drum_radius: float | None = None,
+    direction: str = "forward",
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
 def montecarlo_batch(
     tire: Any,
@@ -116,6 +137,8 @@ def montecarlo_batch(
     tread_moment: bool = True,
     tol: float = 1e-10,
     max_iterations: int = 50,
+    drum_radius: float | None = None,
+    direction: str = "forward",
 ) -> dict[str, Any]: ...
 def linear_response(
     tire: Any,
@@ -130,5 +153,7 @@ def linear_response(
     tread_moment: bool = True,
     tol: float = 1e-10,
     max_iterations: int = 50,
+    drum_radius: float | None = None,
+    direction: str = "forward",
 ) -> dict[str, Any]: ...
 def _raise_core_error(kind: str) -> None: ...

@@ -1,4 +1,5 @@
-"""Flat-road contact of the flexible ring (SPEC §4): contact solve and load–deflection table."""
+"""Contact of the flexible ring with the flat road or a drum (SPEC §4, §10): contact
+solve, load–deflection table and the tread law on its own."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pandas as pd
 
 from . import _tirering, units
 from .errors import parameter_error, require_int, require_real
+from .machine import Machine, check_drum_radius, resolve
 from .tire import Tire
 from .units import KMH
 
@@ -23,7 +25,9 @@ class ContactResult:
     """A converged contact solution. Resultants in ISO 8855 axes: ``fz`` up (the
     load), ``fx`` forward (rolling resistance gives fx < 0), ``my`` about +Y (the
     forward-spin sense) about the ring centre. Node arrays run over the window
-    angles ``phi`` (rad, leading edge at phi < 0)."""
+    angles ``phi`` (rad; the leading edge is at phi < 0 forward, phi > 0 in reverse).
+    ``drum_radius`` (m, None: flat road) and ``direction`` name the machine; ``omega``
+    is signed (< 0 in reverse)."""
 
     fz: float
     fx: float
@@ -36,6 +40,8 @@ class ContactResult:
     phi_entry: float
     phi_exit: float
     entry_shear: float
+    drum_radius: float | None
+    direction: str
     iterations: int
     total_iterations: int
     residual: float
@@ -54,7 +60,8 @@ class ContactResult:
 
     @property
     def x(self) -> np.ndarray:
-        """Position of each node's stuck tip on the road, R_e phi (m, model x: rearward +)."""
+        """Arc position of each node's stuck tip along the road (or the drum surface)
+        from the contact centre, R_e phi (m, model x: rearward +)."""
         return self.effective_radius * self.phi
 
     @property
@@ -102,20 +109,29 @@ def solve_contact(
     method: str = "newton",
     tol: float = 1e-10,
     max_iterations: int = 50,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
 ) -> ContactResult:
-    """Contact of the standalone ring (rim fixed, modes n >= 0) with a flat road.
+    """Contact of the standalone ring (rim fixed, modes n >= 0) with the flat road or a
+    drum of radius ``drum_radius`` (m), turning ``direction`` ("forward" | "reverse"); or
+    give a :class:`~tirering.Machine` as ``machine`` (not both; its load is used when
+    neither ``load`` nor ``loaded_radius`` is given).
 
-    Give ``load`` (N; load control) or ``loaded_radius`` (m; displacement control), and
-    the spin as ``omega`` (rad/s, default 0) or ``speed_kmh`` (omega = V / R_e solved as
-    a fixed point). R_e is solved so that the tread enters the contact unsheared,
-    unless ``effective_radius`` prescribes it. ``node_spacing`` is the largest arc
-    length R dphi between nodes (m, <= 0.005), ``window`` the half-width of the node
-    window (rad). ``method="substitution"`` runs plain substitution, which diverges for
+    Give ``load`` (N; load control) or ``loaded_radius`` (m; displacement control; on a
+    drum along the line of centres), and the spin as ``omega`` (rad/s, default 0; a
+    magnitude, ``direction`` gives its sense) or ``speed_kmh`` (omega = V / R_e solved as
+    a fixed point; V is the drum surface speed on a drum). R_e is solved so that the
+    tread enters the contact unsheared, unless ``effective_radius`` prescribes it.
+    ``node_spacing`` is the largest arc length R dphi between nodes (m, <= 0.005),
+    ``window`` the half-width of the node window (rad). ``method="substitution"`` runs plain substitution, which diverges for
     realistic tread stiffness (kept to show it). Raises ParameterError for bad input
     (including loads that lift off or bottom out the tread) and ConvergenceError.
     """
     tire = units.tire(tire)
-    kwargs: dict[str, Any] = {}
+    kwargs, machine_load = resolve(drum_radius, direction, machine, load)
+    if loaded_radius is None:
+        load = machine_load
     if (load is None) == (loaded_radius is None):
         raise parameter_error(
             "load", load, "exactly one of `load` (N) and `loaded_radius` (m), a finite number"
@@ -172,7 +188,8 @@ def load_deflection(
     step: float = 1e-5,
     **options: Any,
 ) -> pd.DataFrame:
-    """Load–deflection table of the standalone ring on a flat road.
+    """Load–deflection table of the standalone ring on the flat road, or on the drum
+    (``drum_radius``, ``direction`` or ``machine`` among the ``options``).
 
     Columns: load (N), deflection (m), loaded_radius, effective_radius, contact_length
     (m), secant_stiffness = load/deflection and tangent_stiffness = dFz/d(deflection)
@@ -199,3 +216,45 @@ def load_deflection(
             }
         )
     return pd.DataFrame(rows)
+
+
+def tread_kinematics(
+    tire: Tire,
+    phi: Any,
+    loaded_radius: float,
+    effective_radius: float,
+    *,
+    drum_radius: float | None = None,
+    u_b: Any = None,
+    v_b: Any = None,
+    beta: Any = None,
+    window: float = 0.4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tread law on its own (SPEC §4, §10), the one every solver uses: tread height
+    ``u_s`` and tip shear ``v_s`` (m) at angles ``phi`` (rad) of tips stuck to the flat
+    road, or to the drum ``drum_radius``, at ``loaded_radius`` below the ring centre
+    with rolling radius ``effective_radius``, the ring displaced by ``u_b``, ``v_b``,
+    ``beta`` (like ``phi``; zero if not given). A node is in contact where ``u_s < h0``.
+    ``window`` only sets the bound on the drum radius."""
+    tire = units.tire(tire)
+    shape = np.shape(phi)
+    ph = np.atleast_1d(np.asarray(phi, dtype=float)).ravel()
+    if not np.all(np.isfinite(ph)):
+        raise parameter_error("phi", phi, "finite angles (rad)")
+    cols = {}
+    for name, v in (("u_b", u_b), ("v_b", v_b), ("beta", beta)):
+        if v is not None:
+            arr = np.asarray(v, dtype=float)
+            if arr.size not in (1, ph.size) or not np.all(np.isfinite(arr)):
+                raise parameter_error(name, v, "finite values, one per angle")
+            cols[name] = np.ascontiguousarray(np.broadcast_to(arr.ravel(), ph.shape))
+    us, vs = _tirering.tread_kinematics(
+        tire,
+        np.ascontiguousarray(ph),
+        require_real("loaded_radius", loaded_radius, "finite and > 0 m", lambda v: v > 0),
+        require_real("effective_radius", effective_radius, "finite and > 0 m", lambda v: v > 0),
+        drum_radius=check_drum_radius(drum_radius),
+        window=require_real("window", window, "0 < window <= pi/2 rad"),
+        **cols,
+    )
+    return us.reshape(shape), vs.reshape(shape)

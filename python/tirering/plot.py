@@ -18,7 +18,8 @@ from .contact import ContactResult  # noqa: E402
 
 def contact_pressure(results: Sequence[ContactResult], title: str | None = None) -> Figure:
     """Contact pressure (line load / width, kPa) along the road for several solutions,
-    one curve per load: the paper's Fig. 3. Leading edge on the left (x < 0)."""
+    one curve per solution (load; speed, drum and direction where given): the paper's
+    Fig. 3. Forward, the leading edge is on the left (x < 0)."""
     fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
     for c in results:
         mask = c.active
@@ -31,10 +32,16 @@ def contact_pressure(results: Sequence[ContactResult], title: str | None = None)
         )
         p_kpa = np.concatenate([[0.0], c.pressure[mask], [0.0]]) / 1e3
         label = f"{c.fz / 1e3:.0f} kN"
-        if c.omega > 0:
+        if c.omega != 0:
             label += f", {c.omega:.0f} rad/s"
+        if c.drum_radius is not None:
+            label += f", drum R_d = {c.drum_radius:.4g} m"
+        elif any(r.drum_radius is not None for r in results):
+            label += ", flat road"
+        if c.direction == "reverse":
+            label += ", reverse"
         ax.plot(x_mm, p_kpa, marker=".", ms=3, label=label)
-    ax.set_xlabel("position along the contact x = R_e phi (mm)  [leading edge < 0]")
+    ax.set_xlabel("position along the road (arc on a drum) R_e phi (mm)  [forward: leading < 0]")
     ax.set_ylabel("contact pressure (kPa)")
     ax.set_title(title or "Contact pressure distribution (paper Fig. 3)")
     ax.grid(True, alpha=0.3)

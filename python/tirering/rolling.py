@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from . import _tirering, units
 from .errors import ConvergenceError, ParameterError, parameter_error, require_int, require_real
+from .machine import Machine, resolve
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .tire import Tire
 from .units import KMH
@@ -22,6 +23,8 @@ SIGNALS = ("fz", "fx", "my")
 #: Solvers of :func:`speed_sweep`: time stepping (:func:`simulate`) or the linearised
 #: frequency-domain model (:func:`steady_harmonics`).
 METHODS = ("time", "fast")
+#: Nominal load (N) of a run when neither ``load`` nor a Machine's load is given (SPEC §9).
+NOMINAL_LOAD = 4000.0
 
 
 @dataclass(frozen=True)
@@ -195,11 +198,14 @@ class SimulationResult(_Harmonics):
     iterations_per_step: float
     refreshes: int
     stepping_seconds: float
+    drum_radius: float | None = None
+    direction: str = "forward"
 
     @property
     def psi(self) -> np.ndarray:
-        """Wheel angle omega t (rad) of each sample."""
-        return self.omega * self.time
+        """Wheel angle |omega| t (rad) of each sample: rotation in the running direction
+        (``omega`` is signed, < 0 in reverse)."""
+        return abs(self.omega) * self.time
 
     def summary(self, n: int | None = None) -> dict[str, float]:
         """:meth:`_Harmonics.summary` with ``omega`` (rad/s) after ``speed_kmh``."""
@@ -314,6 +320,8 @@ def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) ->
         iterations_per_step=d["iterations_per_step"],
         refreshes=d["refreshes"],
         stepping_seconds=d["stepping_seconds"],
+        drum_radius=setup["drum_radius"],
+        direction=setup["direction"],
     )
 
 
@@ -322,7 +330,10 @@ def simulate_cases(
     speed_kmh: float,
     cases: Sequence[Case],
     *,
-    load: float = 4000.0,
+    load: float | None = None,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
     dt: float | None = None,
     revolutions: int = 2,
     steady_tol: float = 1e-4,
@@ -336,9 +347,12 @@ def simulate_cases(
 ) -> list[SimulationResult | Exception]:
     """Simulate several non-uniformity cases at one speed, sharing the coupled setup,
     in parallel in the core. A failed case is returned as its exception; the others
-    are kept. Input that is wrong for every case (tire, speed, load, options) raises."""
+    are kept. Input that is wrong for every case (tire, speed, load, options) raises.
+    The machine keywords and ``load`` (default: the machine's, else 4000 N) are those of
+    :func:`simulate`."""
     tire = units.tire(tire)
     speed = _speed(speed_kmh)
+    mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     load = _load(load)
     opts = _options(
         dt,
@@ -369,7 +383,7 @@ def simulate_cases(
     setup: Mapping[str, Any] = {}
     if valid:
         setup, out = _tirering.simulate_cases(
-            tire, load, speed * KMH, [c.to_core() for c in valid], **opts
+            tire, load, speed * KMH, [c.to_core() for c in valid], **opts, **mach
         )
     results = iter(out)
     return [c if isinstance(c, Exception) else _one(speed, setup, next(results)) for c in checked]
@@ -384,7 +398,7 @@ def _one(
 def simulate(
     tire: Tire,
     speed_kmh: float,
-    load: float = 4000.0,
+    load: float | None = None,
     *,
     unbalance: Unbalance | None = None,
     counterbalance: bool = False,
@@ -393,6 +407,9 @@ def simulate(
     rim_runout: Runout | None = None,
     mounting_angle: float = 0.0,
     mounting_angle_deg: float | None = None,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
     dt: float | None = None,
     revolutions: int = 2,
     steady_tol: float = 1e-4,
@@ -405,7 +422,11 @@ def simulate(
     start: str = "periodic",
 ) -> SimulationResult:
     """Spindle forces of the tire rolling at ``speed_kmh`` (0 < v <= 400 km/h) on a
-    uniformity machine with a fixed spindle set for ``load`` (N) with the uniform tire.
+    uniformity machine with a fixed spindle set for ``load`` (N; default the machine's,
+    else 4000 N) with the uniform tire, on the flat road or a drum of radius
+    ``drum_radius`` (m; the speed is then the drum surface speed), turning ``direction``
+    ("forward" | "reverse", SPEC §10), or on ``machine`` (a :class:`~tirering.Machine`,
+    instead of those two keywords).
 
     ``unbalance`` (with ``counterbalance=True`` a rim mass at its angle + pi,
     m_c R_c = m_a R_ua), ``runout`` (tread run-out), ``stiffness_variation``,
@@ -435,6 +456,9 @@ def simulate(
         speed_kmh,
         [case],
         load=load,
+        drum_radius=drum_radius,
+        direction=direction,
+        machine=machine,
         dt=dt,
         revolutions=revolutions,
         steady_tol=steady_tol,
@@ -454,7 +478,7 @@ def simulate(
 def speed_sweep(
     tire: Tire,
     speeds_kmh: Iterable[float],
-    load: float = 4000.0,
+    load: float | None = None,
     *,
     cases: Mapping[str, Case] | None = None,
     unbalance: Unbalance | None = None,
@@ -464,6 +488,9 @@ def speed_sweep(
     rim_runout: Runout | None = None,
     mounting_angle: float = 0.0,
     mounting_angle_deg: float | None = None,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
     method: str = "time",
     n_harmonics: int = 10,
     dt: float | None = None,
@@ -485,10 +512,12 @@ def speed_sweep(
     describe the one case. ``method="time"`` steps in time (:func:`simulate`; the time
     options ``dt`` .. ``node_spacing`` apply), ``"fast"`` uses the linearised model
     (:func:`steady_harmonics`). A failed speed or case is recorded with ``ok=False`` and
-    its ``error``; the others are kept."""
+    its ``error``; the others are kept. ``load``, ``drum_radius``, ``direction`` and
+    ``machine`` as in :func:`simulate`."""
     tire = units.tire(tire)
     if method not in METHODS:
         raise parameter_error("method", method, f"one of {METHODS}")
+    mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     load = _load(load)
     n_harmonics = _n_harmonics(n_harmonics)
     one = Case(
@@ -539,6 +568,7 @@ def speed_sweep(
                     speed,
                     list(named.values()),
                     load=load,
+                    **mach,
                     dt=dt,
                     revolutions=revolutions,
                     steady_tol=steady_tol,
@@ -555,7 +585,7 @@ def speed_sweep(
             results = []
             for c in named.values():
                 try:
-                    results.append(_steady(tire, speed, load, c, n_harmonics))
+                    results.append(_steady(tire, speed, load, c, n_harmonics, mach))
                 except (ParameterError, ConvergenceError) as e:
                     results.append(e)
         for name, r in zip(named, results, strict=True):
@@ -588,6 +618,8 @@ class StaticState:
     contact_force: np.ndarray = field(repr=False)
     jacobian: np.ndarray = field(repr=False)
     coupled_frequencies_hz: np.ndarray = field(repr=False)
+    drum_radius: float | None = None
+    direction: str = "forward"
 
     @property
     def speed(self) -> float:
@@ -612,9 +644,12 @@ class StaticState:
 
 def static_state(
     tire: Tire,
-    load: float = 4000.0,
+    load: float | None = None,
     speed_kmh: float = 0.0,
     *,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
     n_max: int = 100,
     window: float = 0.4,
     node_spacing: float = 0.002,
@@ -624,7 +659,9 @@ def static_state(
     ``loaded_radius`` and ``deflection`` R + h0 - R_l (m), ``effective_radius`` (m),
     ``omega`` (rad/s), the static belt state ``q0`` = [x_b, z_b, theta_b], the contact
     force and Jacobian, the tangent vertical stiffness at the fixed spindle (N/m) and
-    the coupled belt frequencies (Hz)."""
+    the coupled belt frequencies (Hz); on the flat road or the drum / direction /
+    machine given (``load`` defaults to the machine's, else 4000 N)."""
+    mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     speed = units.speed_kmh(speed_kmh, allow_zero=True)
     d = _tirering.rolling_setup(
         units.tire(tire),
@@ -633,6 +670,7 @@ def static_state(
         n_max=units.n_max(n_max),
         window=units.window(window),
         node_spacing=units.node_spacing(node_spacing),
+        **mach,
     )
     return StaticState(
         load=float(d["load"]),
@@ -647,6 +685,8 @@ def static_state(
         contact_force=d["contact_force"],
         jacobian=d["jacobian"],
         coupled_frequencies_hz=d["coupled_frequencies_hz"],
+        drum_radius=d["drum_radius"],
+        direction=d["direction"],
     )
 
 
@@ -660,9 +700,18 @@ class SteadyHarmonics(_Harmonics):
     _pp: Mapping[str, float] = field(repr=False)
 
 
-def _steady(tire: Tire, speed: float, load: float, case: Case, n_harmonics: int) -> SteadyHarmonics:
+def _steady(
+    tire: Tire,
+    speed: float,
+    load: float,
+    case: Case,
+    n_harmonics: int,
+    machine: Mapping[str, Any],
+) -> SteadyHarmonics:
     case.check(tire, load)
-    d = _tirering.linear_response(tire, load, speed * KMH, case.to_core(), n_harmonics=n_harmonics)
+    d = _tirering.linear_response(
+        tire, load, speed * KMH, case.to_core(), n_harmonics=n_harmonics, **machine
+    )
     harm, pp = _harmonics_of(d)
     return SteadyHarmonics(speed, harm, pp)
 
@@ -670,7 +719,7 @@ def _steady(tire: Tire, speed: float, load: float, case: Case, n_harmonics: int)
 def steady_harmonics(
     tire: Tire,
     speed_kmh: float,
-    load: float = 4000.0,
+    load: float | None = None,
     *,
     unbalance: Unbalance | None = None,
     counterbalance: bool = False,
@@ -680,6 +729,9 @@ def steady_harmonics(
     mounting_angle: float = 0.0,
     mounting_angle_deg: float | None = None,
     n_harmonics: int = 10,
+    drum_radius: float | None = None,
+    direction: str = "forward",
+    machine: Machine | None = None,
 ) -> SteadyHarmonics:
     """Steady spindle-force harmonics by the coupled model linearised about its static
     rolling state and solved per harmonic (milliseconds once the per-speed model is
@@ -694,6 +746,7 @@ def steady_harmonics(
         mounting_angle,
         mounting_angle_deg,
     )
+    mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     return _steady(
-        units.tire(tire), _speed(speed_kmh), _load(load), case, _n_harmonics(n_harmonics)
+        units.tire(tire), _speed(speed_kmh), _load(load), case, _n_harmonics(n_harmonics), mach
     )

@@ -89,8 +89,9 @@ fn modal_factors(tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<
             format!("0 <= n_min <= n_max = {n_max}"),
         ));
     }
-    if !(omega.is_finite() && omega >= 0.0) {
-        return Err(Error::invalid("omega", omega, "finite and >= 0 rad/s"));
+    // signed spin: omega < 0 turns in reverse (SPEC §10)
+    if !omega.is_finite() {
+        return Err(Error::invalid("omega", omega, "finite (rad/s)"));
     }
     let count = n_max - n_min + 1;
     let mut f = ModalFactors {

@@ -11,6 +11,7 @@ pub mod error;
 pub mod flexibility;
 pub mod linalg;
 pub mod linear;
+pub mod machine;
 pub mod modal;
 pub mod montecarlo;
 pub mod params;

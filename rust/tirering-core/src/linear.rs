@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Complex, Matrix3, Vector3};
 
-use crate::contact::{ContactState, Control, Prepared, RollingRadius, solve_prepared};
+use crate::contact::{ContactState, Control, Prepared, RollingRadius, TipShift, solve_prepared};
 use crate::error::{Error, Result};
 use crate::nonuniformity::NonUniformity;
 use crate::rigid_ring::RigidRing;
@@ -91,11 +91,13 @@ impl LinearModel {
         }
         let tire = setup.tire;
         let grid = setup.prepared.grid;
-        let road = crate::contact::Road {
-            distance: setup.loaded_radius + setup.q0[1],
-            effective_radius: setup.effective_radius,
-            tip_shift: -setup.q0[0] - tire.r * setup.q0[2],
-        };
+        let road = crate::contact::Road::at_belt(
+            setup.loaded_radius,
+            setup.effective_radius,
+            &setup.q0,
+            tire.r,
+            setup.prepared.machine.drum_radius,
+        );
         let problem = setup.prepared.problem(tire.r);
         let sens =
             problem
@@ -142,7 +144,7 @@ impl LinearModel {
         let tire = setup.tire;
         let grid = setup.prepared.grid;
         let d = setup.loaded_radius + setup.q0[1];
-        let s = -setup.q0[0] - tire.r * setup.q0[2];
+        let s = TipShift::of_belt(&setup.q0, tire.r);
         let ds = tire.r * grid.dphi;
         let force = |prepared: &Prepared, state: &mut ContactState| -> Result<Vector3<f64>> {
             let sol = solve_prepared(
@@ -223,11 +225,24 @@ impl LinearModel {
         self.runout.len() - 1
     }
 
+    /// The unbalance force on the belt as phasors (order 1, model axes): m_a r w^2
+    /// (sin(theta_a + sigma psi), -cos(theta_a + sigma psi)) = Re[(-i sigma e, -e) e^{i psi}]
+    /// with e = m_a r w^2 e^{i sigma theta_a}, sigma = -1 in reverse.
+    fn unbalance_phasor(&self, m_a: f64, theta_a: f64, r_ua: f64) -> Vector3<C64> {
+        let sigma = self.omega.signum();
+        let w = self.omega.abs();
+        let e = C64::from_polar(m_a * r_ua * w * w, sigma * theta_a);
+        Vector3::new(C64::new(0.0, -sigma) * e, -e, C64::new(0.0, 0.0))
+    }
+
     /// The belt's steady periodic motion for one set of non-uniformities (first order
     /// in them): `q(psi) = mean + Re[sum_k X_k e^{i k psi}]`, psi = omega t, model axes.
     pub fn belt_response(&self, nu: &NonUniformity) -> Result<BeltResponse> {
         nu.validate()?;
-        let w = self.omega;
+        // signed spin: sigma = -1 in reverse, where a material pattern sits at
+        // theta = phi + psi and the unbalance at theta_a - psi (psi = |omega| t)
+        let sigma = self.omega.signum();
+        let w = self.omega.abs();
         let (m_a, theta_a, r_ua) = match &nu.unbalance {
             Some(u) => (u.mass, u.angle, u.radius.unwrap_or(self.effective_radius)),
             None => (0.0, 0.0, self.effective_radius),
@@ -235,26 +250,26 @@ impl LinearModel {
         let ring = RigidRing::new(&self.tire, m_a, r_ua);
         let runout = nu.assembly_runout();
         let kmat = Matrix3::from_diagonal(&ring.stiffness);
+        let unbalance = self.unbalance_phasor(m_a, theta_a, r_ua);
         let mut phasors: Vec<Vector3<C64>> = Vec::with_capacity(self.n_orders());
         for k in 1..=self.n_orders() {
-            // A material pattern a cos(k theta) + b sin(k theta) sits at theta = phi - psi,
-            // i.e. a cos(k phi - x) + b sin(k phi - x) with x = k psi; with c = sum_j S_j
-            // cos(k phi_j) and s = sum_j S_j sin(k phi_j) the force is
-            // (a c + b s) cos x + (a s - b c) sin x = Re[((a c + b s) + i (b c - a s)) e^{ix}].
+            // A material pattern a cos(k theta) + b sin(k theta) sits at
+            // theta = phi - sigma psi, i.e. a cos(k phi - sigma x) + b sin(k phi - sigma x)
+            // with x = k psi; with c = sum_j S_j cos(k phi_j) and s = sum_j S_j sin(k phi_j)
+            // the force is (a c + b s) cos x + sigma (a s - b c) sin x
+            // = Re[((a c + b s) + i sigma (b c - a s)) e^{ix}].
             let (a, b) = coeff(&runout, k);
             let (ea, eb) = coeff(&nu.stiffness, k);
             let (cr, sr) = self.runout[k];
             let (ce, se) = self.stiffness[k];
             let drive = |c: &Vector3<f64>, s: &Vector3<f64>, a: f64, b: f64| -> Vector3<C64> {
-                Vector3::from_fn(|r, _| C64::new(a * c[r] + b * s[r], b * c[r] - a * s[r]))
+                Vector3::from_fn(|r, _| {
+                    C64::new(a * c[r] + b * s[r], sigma * (b * c[r] - a * s[r]))
+                })
             };
             let mut f = drive(&cr, &sr, a, b) + drive(&ce, &se, ea, eb);
             if k == 1 && m_a > 0.0 {
-                // m_a r w^2 (sin(theta_a + psi), -cos(theta_a + psi)) on the belt
-                let amp = m_a * r_ua * w * w;
-                let e = C64::from_polar(amp, theta_a);
-                f[0] += C64::new(0.0, -1.0) * e;
-                f[1] += -e;
+                f += unbalance;
             }
             let kw = k as f64 * w;
             let dyn_m = Matrix3::from_fn(|r, c| {
@@ -286,7 +301,7 @@ impl LinearModel {
     /// Spindle-force harmonics for one set of non-uniformities (first order in them).
     pub fn response(&self, nu: &NonUniformity) -> Result<LinearResponse> {
         let belt = self.belt_response(nu)?;
-        let w = self.omega;
+        let w = self.omega.abs();
         let (m_a, theta_a, r_ua) = match &nu.unbalance {
             Some(u) => (u.mass, u.angle, u.radius.unwrap_or(self.effective_radius)),
             None => (0.0, 0.0, self.effective_radius),
@@ -302,10 +317,8 @@ impl LinearModel {
                     x[r] * C64::new(ring.stiffness[r], kw * ring.damping[r])
                 });
                 if i == 0 && m_a > 0.0 && nu.counterbalance {
-                    let amp = m_a * r_ua * w * w;
-                    let e = C64::from_polar(amp, theta_a);
-                    fs[0] -= C64::new(0.0, -1.0) * e;
-                    fs[1] -= -e;
+                    // the counterweight's force on the rim, opposite the unbalance's
+                    fs -= self.unbalance_phasor(m_a, theta_a, r_ua);
                 }
                 fs
             })

@@ -174,9 +174,9 @@ fn periodic_start(setup: &Setup, nu: &NonUniformity) -> Result<(Vector3<f64>, Ve
     let belt = model.belt_response(nu)?;
     let mut q = belt.mean;
     let mut v = Vector3::zeros();
-    // q(psi) = mean + Re[sum_k X_k e^{i k psi}], psi = omega t
+    // q(psi) = mean + Re[sum_k X_k e^{i k psi}], psi = |omega| t (the running direction)
     for (i, x) in belt.phasors.iter().enumerate() {
-        let kw = (i + 1) as f64 * setup.omega;
+        let kw = (i + 1) as f64 * setup.omega.abs();
         for r in 0..3 {
             q[r] += x[r].re;
             v[r] -= kw * x[r].im;
@@ -190,7 +190,7 @@ fn periodic_start(setup: &Setup, nu: &NonUniformity) -> Result<(Vector3<f64>, Ve
 pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Result<Simulation> {
     opts.validate()?;
     nu.validate()?;
-    if setup.omega <= 0.0 {
+    if setup.omega == 0.0 {
         return Err(Error::invalid(
             "speed",
             setup.speed,
@@ -212,7 +212,9 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let w = ring.coupled_frequencies(&jac);
     let w_max = w[2];
     let dt_max = 2.0 * PI / w_max / 10.0;
-    let t_rev = 2.0 * PI / omega;
+    // omega is signed (< 0 in reverse); time and the wheel angle psi = |omega| t count
+    // rotation in the running direction
+    let t_rev = 2.0 * PI / omega.abs();
     let dt_req = match opts.dt {
         Some(dt) => {
             if !(dt.is_finite() && dt > 0.0 && dt <= dt_max) {
@@ -270,10 +272,14 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
             Vector3::zeros()
         }
     };
-    let road_for = |q: &Vector3<f64>| Road {
-        distance: setup.loaded_radius + q[1],
-        effective_radius: setup.effective_radius,
-        tip_shift: -q[0] - tire.r * q[2],
+    let road_for = |q: &Vector3<f64>| {
+        Road::at_belt(
+            setup.loaded_radius,
+            setup.effective_radius,
+            q,
+            tire.r,
+            setup.prepared.machine.drum_radius,
+        )
     };
     let tol = opts.contact.tol;
     let max_it = opts.contact.max_iterations;
@@ -297,6 +303,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
                 grid: &grid,
                 tread,
                 radius: tire.r,
+                machine: setup.prepared.machine,
             };
             let road = road_for(q);
             if band.is_none() {

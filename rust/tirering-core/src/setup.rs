@@ -9,10 +9,9 @@ use crate::contact::bordered::Free;
 use crate::contact::driver::solution_of;
 use crate::contact::{
     ContactOptions, ContactSolution, ContactState, Control, Method, Prepared, Road, RollingRadius,
-    solve_prepared,
+    TipShift, solve_prepared,
 };
 use crate::error::{Error, Result, non_negative, positive};
-use crate::flexibility::Kernel;
 use crate::params::Tire;
 
 /// The coupled static state of the uniform tire at the test speed.
@@ -24,7 +23,7 @@ pub struct Setup {
     pub load: f64,
     /// Travel speed V (m/s).
     pub speed: f64,
-    /// Spin speed omega = V / R_e (rad/s).
+    /// Spin speed omega = V / R_e (rad/s), + in the +theta sense: < 0 in reverse.
     pub omega: f64,
     /// Spindle height: rim centre to road (m), held during the run.
     pub loaded_radius: f64,
@@ -52,7 +51,8 @@ fn contact_force(sol: &ContactSolution) -> Vector3<f64> {
 }
 
 impl Setup {
-    /// Solve the coupled static state for `load` (N) at travel speed `speed` (m/s).
+    /// Solve the coupled static state for `load` (N) at travel speed `speed` (m/s, the
+    /// drum surface speed on a drum) on the machine of `opts` (drum, direction).
     ///
     /// With Newton (the default method): road distance, R_e and the belt slip solved
     /// together with the contact as one bordered system per spin speed, the Jacobian by
@@ -87,11 +87,11 @@ impl Setup {
         let mut prepared = Prepared::new(tire, omega, 2, opts)?;
         // first guess: the ring's point-load stiffness, as the nested load control
         let deflection = load * prepared.kernel.block(0, 0)[(0, 0)] / tire.r;
-        let mut road = Road {
-            distance: free_radius - deflection,
-            effective_radius: free_radius - deflection / 3.0,
-            tip_shift: 0.0,
-        };
+        let mut road = Road::new(
+            free_radius - deflection,
+            free_radius - deflection / 3.0,
+            prepared.machine.drum_radius,
+        );
         let free = Free {
             load: Some(load),
             rolling_radius: true,
@@ -101,7 +101,7 @@ impl Setup {
         let mut cache = None;
         let (mut total, mut last) = (0, 0);
         let mut converged = false;
-        for _ in 0..=30 {
+        for _ in 0..=60 {
             let problem = prepared.problem(tire.r);
             let Ok(report) = problem.solve_bordered(
                 &mut road,
@@ -115,13 +115,27 @@ impl Setup {
             };
             total += report.iterations;
             last = report.iterations;
+            if road.drum_radius.is_some() {
+                // On a drum the slip s = shift.x + shift.arc splits into the drum's
+                // translation -x_b and the arc shift -R theta_b: keep s, set x_b from
+                // this solve's F_x (a fixed point contracting by ~(a/R_d)^2).
+                let x_b = -solution_of(&problem, &road, &state, omega, tire, 0, 0).fx / tire.k_bx;
+                let s = road.shift.x + road.shift.arc;
+                if (road.shift.x + x_b).abs() > 1e-15 {
+                    road.shift = TipShift {
+                        x: -x_b,
+                        arc: s + x_b,
+                    };
+                    continue;
+                }
+            }
             let new_omega = speed / road.effective_radius;
             if (new_omega - omega).abs() <= 1e-12 * omega {
                 converged = true;
                 break;
             }
             omega = new_omega;
-            prepared.kernel = Kernel::build(tire, omega, &prepared.grid, 2, opts.n_max)?;
+            prepared.set_speed(tire, omega, 2, opts.n_max)?;
         }
         let problem = prepared.problem(tire.r);
         let bottomed = (0..problem.grid.len)
@@ -132,14 +146,16 @@ impl Setup {
         let Some(sens) = problem.sensitivities(&road, &state) else {
             return Ok(None);
         };
+        let omega = prepared.kernel.omega;
         let solution = solution_of(&problem, &road, &state, omega, tire, total, last);
         let f = contact_force(&solution);
         let q0 = Vector3::new(f[0] / tire.k_bx, f[1] / tire.k_bz, f[2] / tire.k_bt);
-        // q enters the contact as road distance R_l + z_b and tip shift -x_b - R theta_b
+        // q enters the contact as road distance R_l + z_b, the drum's translation -x_b
+        // and the arc shift -R theta_b (TipShift::of_belt)
         let mut jacobian = Matrix3::zeros();
         jacobian.set_column(0, &(-sens.tip_shift));
         jacobian.set_column(1, &sens.distance);
-        jacobian.set_column(2, &(-tire.r * sens.tip_shift));
+        jacobian.set_column(2, &(-tire.r * sens.arc_shift));
         Ok(Some(Setup {
             tire: *tire,
             load,
@@ -165,11 +181,12 @@ impl Setup {
         let mut omega = speed / tire.free_radius();
         let mut prepared = Prepared::new(tire, omega, 2, opts)?;
         let mut state = ContactState::undeformed(prepared.grid.len);
-        let mut shift = 0.0;
+        let mut slip = (0.0, 0.0);
         for _ in 0..30 {
-            let sol = Self::static_shift(tire, &prepared, load, opts, &mut state, &mut shift)?;
+            let sol = Self::static_slip(tire, &prepared, load, opts, &mut state, &mut slip)?;
             let new_omega = speed / sol.effective_radius;
             if (new_omega - omega).abs() <= 1e-12 * omega {
+                let omega = prepared.kernel.omega;
                 let f = contact_force(&sol);
                 let q0 = Vector3::new(f[0] / tire.k_bx, f[1] / tire.k_bz, f[2] / tire.k_bt);
                 let mut setup = Setup {
@@ -191,7 +208,7 @@ impl Setup {
                 return Ok(setup);
             }
             omega = new_omega;
-            prepared = Prepared::new(tire, omega, 2, opts)?;
+            prepared.set_speed(tire, omega, 2, opts.n_max)?;
         }
         Err(Error::NoConvergence {
             what: "speed fixed point omega = V / R_e of the coupled static state".into(),
@@ -200,37 +217,47 @@ impl Setup {
         })
     }
 
-    /// Load control with R_e solved, and a secant on the tip shift s so that
-    /// `s = -x_b - R theta_b` with the belt in static equilibrium on its springs.
-    fn static_shift(
+    /// Load control with R_e solved, and a secant on the belt slip
+    /// `s = -x_b - R theta_b` so that the belt is in static equilibrium on its springs,
+    /// `x_b = F_x / k_bx`, `theta_b = M_y / k_bt`. `slip` is `(s, x_b)`: the split of s
+    /// into the translation `-x_b` and the arc shift `s + x_b` matters only on a drum, at
+    /// second order, and follows the last evaluation's `F_x / k_bx` (a fixed point that
+    /// contracts by ~(contact length / R_d)^2).
+    fn static_slip(
         tire: &Tire,
         prepared: &Prepared,
         load: f64,
         opts: &ContactOptions,
         state: &mut ContactState,
-        shift: &mut f64,
+        slip: &mut (f64, f64),
     ) -> Result<ContactSolution> {
-        let mismatch = |s: f64, state: &mut ContactState| -> Result<(f64, ContactSolution)> {
+        let drum = prepared.machine.drum_radius.is_some();
+        let mut x_b = slip.1;
+        let mut mismatch = |s: f64, state: &mut ContactState| -> Result<(f64, ContactSolution)> {
+            // on the flat road only the sum counts: keep it exactly s
+            let x = if drum { -x_b } else { 0.0 };
+            let shift = TipShift { x, arc: s - x };
             let sol = solve_prepared(
                 prepared,
                 tire,
                 Control::Load(load),
                 RollingRadius::Solve,
-                s,
+                shift,
                 opts,
                 state,
             )?;
             let f = contact_force(&sol);
+            x_b = f[0] / tire.k_bx;
             Ok((s + f[0] / tire.k_bx + tire.r * f[2] / tire.k_bt, sol))
         };
-        let mut s0 = *shift;
+        let mut s0 = slip.0;
         let (mut f0, mut sol) = mismatch(s0, state)?;
         // Slope estimate: a longitudinal contact stiffness of ~2e6 N/m against the
         // rim springs referred to the tread; the secant corrects it.
         let mut s1 = s0 - f0 / (1.0 + 2e6 * (1.0 / tire.k_bx + tire.r * tire.r / tire.k_bt));
         for _ in 0..40 {
             if f0.abs() < 1e-14 {
-                *shift = s0;
+                *slip = (s0, -sol.fx / tire.k_bx);
                 return Ok(sol);
             }
             let (f1, sol1) = mismatch(s1, state)?;
@@ -244,7 +271,7 @@ impl Setup {
             f0 = f1;
             s1 = next;
             if (s1 - s0).abs() < 1e-15 {
-                *shift = s0;
+                *slip = (s0, -sol.fx / tire.k_bx);
                 return Ok(sol);
             }
         }
@@ -269,13 +296,12 @@ impl Setup {
         state: &mut ContactState,
     ) -> Result<Vector3<f64>> {
         let d = loaded_radius + q[1];
-        let s = -q[0] - self.tire.r * q[2];
         let sol = solve_prepared(
             &self.prepared,
             &self.tire,
             Control::LoadedRadius(d),
             RollingRadius::Given(self.effective_radius),
-            s,
+            TipShift::of_belt(q, self.tire.r),
             &self.options,
             state,
         )?;

@@ -1,12 +1,17 @@
 //! Contact binding: the standalone flat-road contact solve.
 
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::Out;
+use crate::convert::{Out, machine};
 use crate::error::{IntoPyResult, ParameterError};
 use crate::tire::tire_from_py;
-use tirering_core::contact::{self, ContactOptions, Control, Method, RollingRadius, Speed};
+use nalgebra::Vector3;
+use tirering_core::contact::{
+    self, ContactOptions, Control, Method, Road, RollingRadius, Speed, TipShift,
+};
+use tirering_core::machine::Machine;
 
 /// Solve the flat-road contact of the standalone ring (rim fixed, modes n >= 0).
 ///
@@ -16,7 +21,7 @@ use tirering_core::contact::{self, ContactOptions, Control, Method, RollingRadiu
 #[pyfunction]
 #[pyo3(signature = (tire, *, load=None, loaded_radius=None, omega=None, speed=None,
     effective_radius=None, window=0.4, node_spacing=0.002, n_max=100, tread_moment=true,
-    tol=1e-10, max_iterations=50, method="newton"))]
+    tol=1e-10, max_iterations=50, method="newton", drum_radius=None, direction="forward"))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_contact<'py>(
     py: Python<'py>,
@@ -33,6 +38,8 @@ pub fn solve_contact<'py>(
     tol: f64,
     max_iterations: usize,
     method: &str,
+    drum_radius: Option<f64>,
+    direction: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let control = match (load, loaded_radius) {
@@ -72,6 +79,7 @@ pub fn solve_contact<'py>(
         tol,
         max_iterations,
         method,
+        machine: machine(drum_radius, direction)?,
     };
     let s = py
         .detach(|| contact::solve_contact(&t, control, rolling, speed, &opts))
@@ -102,7 +110,86 @@ pub fn solve_contact<'py>(
             ("entry_shear", s.entry_shear),
             ("residual", s.residual),
         ])?
+        .set("drum_radius", s.drum_radius)?
+        .set("direction", s.direction.name())?
         .set("iterations", s.iterations)?
         .set("total_iterations", s.total_iterations)?;
     Ok(out.into_dict())
+}
+
+/// Type of a pair of numpy vectors.
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// The tread law alone (SPEC §4, §10): tread height `u_s` and tip shear `v_s` at the
+/// angles `phi` for tips stuck to the road (`drum_radius` None) or the drum at
+/// `loaded_radius` below the ring centre with rolling radius `effective_radius`, for
+/// ring displacements `u_b`, `v_b`, `beta` (zero if not given).
+#[pyfunction]
+#[pyo3(signature = (tire, phi, loaded_radius, effective_radius, *, drum_radius=None,
+    u_b=None, v_b=None, beta=None, window=0.4))]
+#[allow(clippy::too_many_arguments)]
+pub fn tread_kinematics<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    phi: PyReadonlyArray1<'py, f64>,
+    loaded_radius: f64,
+    effective_radius: f64,
+    drum_radius: Option<f64>,
+    u_b: Option<PyReadonlyArray1<'py, f64>>,
+    v_b: Option<PyReadonlyArray1<'py, f64>>,
+    beta: Option<PyReadonlyArray1<'py, f64>>,
+    window: f64,
+) -> PyResult<ArrayPair<'py>> {
+    let t = tire_from_py(tire)?;
+    let phi = phi.as_slice()?;
+    let n = phi.len();
+    let column = |a: &Option<PyReadonlyArray1<'py, f64>>, name: &str| -> PyResult<Vec<f64>> {
+        match a {
+            None => Ok(vec![0.0; n]),
+            Some(a) => {
+                let v = a.as_slice()?.to_vec();
+                if v.len() != n {
+                    return Err(ParameterError::new_err(format!(
+                        "parameter `{name}` has {} values: allowed one per angle ({n})",
+                        v.len()
+                    )));
+                }
+                Ok(v)
+            }
+        }
+    };
+    let (ub, vb, bt) = (
+        column(&u_b, "u_b")?,
+        column(&v_b, "v_b")?,
+        column(&beta, "beta")?,
+    );
+    for (name, v) in [
+        ("loaded_radius", loaded_radius),
+        ("effective_radius", effective_radius),
+    ] {
+        tirering_core::error::positive(name, v).py()?;
+    }
+    let m = Machine {
+        drum_radius,
+        ..Machine::FLAT
+    };
+    m.validate(&t, window).py()?;
+    let road = Road::new(loaded_radius, effective_radius, drum_radius);
+    let (us, vs): (Vec<f64>, Vec<f64>) = (0..n)
+        .map(|j| {
+            let (x, depth) = road.tip(phi[j]);
+            let u = Vector3::new(ub[j], vb[j], bt[j]);
+            contact::tread_kinematics(phi[j], x, depth, t.r, &u)
+        })
+        .unzip();
+    Ok((us.into_pyarray(py), vs.into_pyarray(py)))
+}
+
+/// The smallest drum radius the model accepts for `tire` and the node window
+/// half-width `window` (rad): 2 (R + h0) window / pi (m).
+#[pyfunction]
+#[pyo3(signature = (tire, window=0.4))]
+pub fn min_drum_radius(tire: &Bound<'_, PyAny>, window: f64) -> PyResult<f64> {
+    let t = tire_from_py(tire)?;
+    Ok(Machine::min_drum_radius(&t, window))
 }

@@ -7,7 +7,10 @@ use numpy::{Element, IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::error::IntoPyResult;
+
 use tirering_core::contact::{ContactOptions, Method};
+use tirering_core::machine::{Direction, Machine};
 use tirering_core::uniformity::Harmonic;
 
 /// A result dict under construction: `Out::new(py).array("phi", v)?.scalar("fz", x)?`.
@@ -98,7 +101,17 @@ pub fn matrix3<'py>(py: Python<'py>, m: &Matrix3<f64>) -> PyResult<Bound<'py, Py
     matrix(py, &rows, 3)
 }
 
+/// The machine from the `drum_radius` (m, None = flat road) and `direction`
+/// ("forward" | "reverse") keywords; the drum radius is validated by the core.
+pub fn machine(drum_radius: Option<f64>, direction: &str) -> PyResult<Machine> {
+    Ok(Machine {
+        drum_radius,
+        direction: Direction::parse(direction).py()?,
+    })
+}
+
 /// Contact options from keyword values (Newton method; validated by the core).
+#[allow(clippy::too_many_arguments)]
 pub fn contact_options(
     window: f64,
     node_spacing: f64,
@@ -106,8 +119,10 @@ pub fn contact_options(
     tread_moment: bool,
     tol: f64,
     max_iterations: usize,
-) -> ContactOptions {
-    ContactOptions {
+    drum_radius: Option<f64>,
+    direction: &str,
+) -> PyResult<ContactOptions> {
+    Ok(ContactOptions {
         window,
         node_spacing,
         n_max,
@@ -115,5 +130,6 @@ pub fn contact_options(
         tol,
         max_iterations,
         method: Method::Newton,
-    }
+        machine: machine(drum_radius, direction)?,
+    })
 }

@@ -36,6 +36,8 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(modal::modal_block, m)?)?;
     m.add_function(wrap_pyfunction!(modal::flexibility_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(contact::solve_contact, m)?)?;
+    m.add_function(wrap_pyfunction!(contact::tread_kinematics, m)?)?;
+    m.add_function(wrap_pyfunction!(contact::min_drum_radius, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::fourier_from_samples, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::rolling_setup, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::simulate_cases, m)?)?;

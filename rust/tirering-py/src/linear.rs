@@ -16,7 +16,7 @@ use tirering_core::contact::ContactOptions;
 use tirering_core::linear::LinearModel;
 use tirering_core::rolling::Setup;
 
-type ModelKey = (Vec<u64>, u64, u64, usize, [u64; 5]);
+type ModelKey = (Vec<u64>, u64, u64, usize, [u64; 7]);
 
 /// Linear models per (tire, load, speed, harmonics, options), kept for the life of the
 /// process so that every batch of a study (and every Dask task on a worker) builds them
@@ -42,6 +42,8 @@ pub fn linear_models(
         opts.n_max as u64,
         opts.tol.to_bits(),
         opts.tread_moment as u64,
+        opts.machine.drum_radius.map_or(0, f64::to_bits),
+        opts.machine.direction as u64,
     ];
     let key = |v: f64| (tire_bits.clone(), load.to_bits(), v.to_bits(), n, obits);
     let missing: Vec<f64> = {
@@ -73,7 +75,8 @@ pub fn linear_models(
 /// fz/fx/my _mean, _amplitude, _phase and peak_to_peak [fx, fz, my].
 #[pyfunction]
 #[pyo3(signature = (tire, load, speed, case, *, n_harmonics=10, window=0.4,
-    node_spacing=0.002, n_max=100, tread_moment=true, tol=1e-10, max_iterations=50))]
+    node_spacing=0.002, n_max=100, tread_moment=true, tol=1e-10, max_iterations=50,
+    drum_radius=None, direction="forward"))]
 #[allow(clippy::too_many_arguments)]
 pub fn linear_response<'py>(
     py: Python<'py>,
@@ -88,6 +91,8 @@ pub fn linear_response<'py>(
     tread_moment: bool,
     tol: f64,
     max_iterations: usize,
+    drum_radius: Option<f64>,
+    direction: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let nu = case_from_dict(case)?;
@@ -98,7 +103,9 @@ pub fn linear_response<'py>(
         tread_moment,
         tol,
         max_iterations,
-    );
+        drum_radius,
+        direction,
+    )?;
     let r = py
         .detach(|| -> tirering_core::Result<_> {
             t.validate()?;

@@ -86,7 +86,7 @@ fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
 #[pyfunction]
 #[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
     n_harmonics=10, method="linear", window=0.4, node_spacing=0.002, n_max=100,
-    tread_moment=true, tol=1e-10, max_iterations=50))]
+    tread_moment=true, tol=1e-10, max_iterations=50, drum_radius=None, direction="forward"))]
 #[allow(clippy::too_many_arguments)]
 pub fn montecarlo_batch<'py>(
     py: Python<'py>,
@@ -106,6 +106,8 @@ pub fn montecarlo_batch<'py>(
     tread_moment: bool,
     tol: f64,
     max_iterations: usize,
+    drum_radius: Option<f64>,
+    direction: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let st = study_from(study)?;
@@ -136,7 +138,9 @@ pub fn montecarlo_batch<'py>(
         tread_moment,
         tol,
         max_iterations,
-    );
+        drum_radius,
+        direction,
+    )?;
     let run = || -> tirering_core::Result<(Vec<String>, Vec<montecarlo::SampleResult>)> {
         t.validate()?;
         st.validate(n_harmonics)?;

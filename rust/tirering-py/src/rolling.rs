@@ -85,7 +85,9 @@ pub fn setup_dict<'py>(py: Python<'py>, s: &Setup) -> PyResult<Out<'py>> {
     .array("q0", s.q0.iter().copied().collect())?
     .array("contact_force", s.contact_force.iter().copied().collect())?
     .set("jacobian", matrix3(py, &s.jacobian)?)?
-    .set("contact_length", s.solution.contact_length)?;
+    .set("contact_length", s.solution.contact_length)?
+    .set("drum_radius", s.prepared.machine.drum_radius)?
+    .set("direction", s.prepared.machine.direction.name())?;
     Ok(out)
 }
 
@@ -130,7 +132,7 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
 /// tangent vertical stiffness at the fixed spindle (N/m).
 #[pyfunction]
 #[pyo3(signature = (tire, load, speed, *, window=0.4, node_spacing=0.002, n_max=100,
-    tread_moment=true, tol=1e-10, max_iterations=50))]
+    tread_moment=true, tol=1e-10, max_iterations=50, drum_radius=None, direction="forward"))]
 #[allow(clippy::too_many_arguments)]
 pub fn rolling_setup<'py>(
     py: Python<'py>,
@@ -143,6 +145,8 @@ pub fn rolling_setup<'py>(
     tread_moment: bool,
     tol: f64,
     max_iterations: usize,
+    drum_radius: Option<f64>,
+    direction: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
     let opts = contact_options(
@@ -152,7 +156,9 @@ pub fn rolling_setup<'py>(
         tread_moment,
         tol,
         max_iterations,
-    );
+        drum_radius,
+        direction,
+    )?;
     let (setup, kt) = py
         .detach(|| -> tirering_core::Result<_> {
             let s = Setup::new(&t, load, speed, &opts)?;
@@ -177,7 +183,8 @@ pub fn rolling_setup<'py>(
 #[pyfunction]
 #[pyo3(signature = (tire, load, speed, cases, *, dt=None, revolutions=2, steady_tol=1e-4,
     max_revolutions=400, n_harmonics=10, with_contact=true, window=0.4, node_spacing=0.002,
-    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50, periodic_start=true))]
+    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50, periodic_start=true,
+    drum_radius=None, direction="forward"))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_cases<'py>(
     py: Python<'py>,
@@ -198,6 +205,8 @@ pub fn simulate_cases<'py>(
     tol: f64,
     max_iterations: usize,
     periodic_start: bool,
+    drum_radius: Option<f64>,
+    direction: &str,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyList>)> {
     let t = tire_from_py(tire)?;
     let nus = cases
@@ -212,7 +221,9 @@ pub fn simulate_cases<'py>(
             tread_moment,
             tol,
             max_iterations,
-        ),
+            drum_radius,
+            direction,
+        )?,
         dt,
         analyse_revolutions: revolutions,
         steady_tol,

@@ -8,7 +8,10 @@
 //! (closed by the load `Fz = L`), the effective rolling radius `R_e` (closed by the
 //! unsheared entry `v_s(phi_entry) = 0`, interpolated as in
 //! [`ContactProblem::edges`]) and the tip shift `s` (closed by the belt on its rim
-//! springs, `s + F_x / k_bx + R M_y / k_bt = 0`). Linearised about the iterate
+//! springs, `s + F_x / k_bx + R M_y / k_bt = 0`; `s` is the total slip
+//! `shift.x + shift.arc`, the global moving the arc shift). On a drum the tip
+//! position depends on the globals through [`Road::tip`]; their columns are chained
+//! through [`Road::tip_slope`]. Linearised about the iterate
 //! `(U, g)` with `U = T Q`:
 //!
 //! ```text
@@ -27,7 +30,7 @@
 use nalgebra::{DMatrix, DVector, Dyn, LU, Matrix3, SMatrix, Vector3};
 
 use crate::error::Result;
-use crate::flexibility::Kernel;
+use crate::machine::Direction;
 use crate::params::Tire;
 
 use super::ContactOptions;
@@ -198,8 +201,11 @@ pub struct Factorisation {
 pub struct Sensitivities {
     /// d/d(road distance).
     pub distance: Vector3<f64>,
-    /// d/d(tip shift).
+    /// d/d(translation of the road along x, `shift.x`).
     pub tip_shift: Vector3<f64>,
+    /// d/d(shift of the tips along the road surface, `shift.arc`); equal to
+    /// `tip_shift` on the flat road.
+    pub arc_shift: Vector3<f64>,
     /// d/d(effective rolling radius).
     pub effective_radius: Vector3<f64>,
     /// d/d(h_local at node j), every node (zero off the contact).
@@ -221,32 +227,46 @@ impl<'a> ContactProblem<'a> {
     /// The linearisation of node j for the iterate `u`.
     pub fn linearisation(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeLinearisation {
         let phi = self.grid.phi(j);
+        let (x_tip, depth) = road.tip(phi);
         node_linearisation(
             phi,
             phi.sin_cos(),
-            road.effective_radius * phi + road.tip_shift,
-            road.distance,
+            x_tip,
+            depth,
             self.radius,
             u,
             &self.spring(j),
         )
     }
 
-    /// d(local input IN_D / IN_X)/d(global) at node j.
-    fn road_column(&self, j: usize, g: Global, rows: &SMatrix<f64, 3, N_INPUTS>) -> Vector3<f64> {
+    /// `d(x_tip, depth)/d(global)` at node j (the chain through [`Road::tip`]).
+    fn road_slope(&self, road: &Road, j: usize, g: Global) -> (f64, f64) {
+        let phi = self.grid.phi(j);
         match g {
-            Global::Distance => rows.column(IN_D).into_owned(),
-            Global::EffectiveRadius => rows.column(IN_X) * self.grid.phi(j),
-            Global::TipShift => rows.column(IN_X).into_owned(),
+            Global::Distance => (0.0, 1.0),
+            Global::EffectiveRadius => {
+                let (dx, dd) = road.tip_slope(phi);
+                (dx * phi, dd * phi)
+            }
+            Global::TipShift => road.tip_slope(phi),
         }
     }
 
-    fn road_scalar(&self, d: &[f64; N_INPUTS], j: usize, g: Global) -> f64 {
-        match g {
-            Global::Distance => d[IN_D],
-            Global::EffectiveRadius => d[IN_X] * self.grid.phi(j),
-            Global::TipShift => d[IN_X],
-        }
+    /// d(local inputs)/d(global) applied to `rows` (d(something)/d(inputs)) at node j.
+    fn road_column(
+        &self,
+        road: &Road,
+        j: usize,
+        g: Global,
+        rows: &SMatrix<f64, 3, N_INPUTS>,
+    ) -> Vector3<f64> {
+        let (dx, dd) = self.road_slope(road, j, g);
+        rows.column(IN_X) * dx + rows.column(IN_D) * dd
+    }
+
+    fn road_scalar(&self, road: &Road, d: &[f64; N_INPUTS], j: usize, g: Global) -> f64 {
+        let (dx, dd) = self.road_slope(road, j, g);
+        d[IN_X] * dx + d[IN_D] * dd
     }
 
     /// The closing conditions at the iterate: value, d/dU at the nodes involved, d/dg.
@@ -271,7 +291,7 @@ impl<'a> ContactProblem<'a> {
                 du.push((j, Vector3::new(wd[0], wd[1], wd[2])));
                 let arr: [f64; N_INPUTS] = std::array::from_fn(|c| wd[c]);
                 for (ig, &g) in globals.iter().enumerate() {
-                    dg[ig] += self.road_scalar(&arr, j, g);
+                    dg[ig] += self.road_scalar(road, &arr, j, g);
                 }
             }
             (value, du, dg)
@@ -284,9 +304,16 @@ impl<'a> ContactProblem<'a> {
                     (v - free.load.unwrap_or(0.0), du, dg)
                 }
                 Global::EffectiveRadius => {
-                    let (jb, ja) = (nodes[0], nodes[0] - 1);
+                    // the leading edge: between the first active node and the one
+                    // before it forward, the last and the one after it in reverse
+                    let (jb, ja, lb) = match self.machine.direction {
+                        Direction::Forward => (nodes[0], nodes[0] - 1, &lin[0]),
+                        Direction::Reverse => {
+                            let last = nodes.len() - 1;
+                            (nodes[last], nodes[last] + 1, &lin[last])
+                        }
+                    };
                     let la = self.linearisation(road, ja, &state.u[ja]);
-                    let lb = &lin[0];
                     let (g0, v0) = (la.forces.u_s - self.tread.h_local[ja], la.forces.v_s);
                     let (g1, v1) = (lb.forces.u_s - self.tread.h_local[jb], lb.forces.v_s);
                     let den = g0 - g1;
@@ -305,7 +332,9 @@ impl<'a> ContactProblem<'a> {
                     ];
                     let dg = globals
                         .iter()
-                        .map(|&g| self.road_scalar(&wa, ja, g) + self.road_scalar(&wb, jb, g))
+                        .map(|&g| {
+                            self.road_scalar(road, &wa, ja, g) + self.road_scalar(road, &wb, jb, g)
+                        })
                         .collect();
                     (value, du, dg)
                 }
@@ -318,7 +347,7 @@ impl<'a> ContactProblem<'a> {
                             dg[ig] += 1.0;
                         }
                     }
-                    (road.tip_shift + v, du, dg)
+                    (road.shift.x + road.shift.arc + v, du, dg)
                 }
             })
             .collect()
@@ -389,7 +418,7 @@ impl<'a> ContactProblem<'a> {
                         a.fixed_view_mut::<3, 3>(3 * ia, 3 * ib).copy_from(&blk);
                     }
                     for (ig, &g) in globals.iter().enumerate() {
-                        let col = self.road_column(ja, g, &la.d_q);
+                        let col = self.road_column(road, ja, g, &la.d_q);
                         a.fixed_view_mut::<3, 1>(3 * ia, 3 * na + ig)
                             .copy_from(&(-col));
                     }
@@ -472,7 +501,7 @@ impl<'a> ContactProblem<'a> {
                         dg_max = dg_max.max(dg.abs() * phi_span);
                     }
                     Global::TipShift => {
-                        road.tip_shift += dg;
+                        road.shift.arc += dg;
                         dg_max = dg_max.max(dg.abs());
                     }
                 }
@@ -573,6 +602,7 @@ impl<'a> ContactProblem<'a> {
         let mut s = Sensitivities {
             distance: Vector3::zeros(),
             tip_shift: Vector3::zeros(),
+            arc_shift: Vector3::zeros(),
             effective_radius: Vector3::zeros(),
             thickness: vec![Vector3::zeros(); n],
             stiffness: vec![Vector3::zeros(); n],
@@ -580,9 +610,13 @@ impl<'a> ContactProblem<'a> {
         for (ia, (&j, l)) in nodes.iter().zip(&lin).enumerate() {
             let wj = w.fixed_view::<3, 3>(3 * ia, 0).transpose(); // 3 outputs x 3 q comps
             let total = l.d_resultant + wj * l.d_q;
+            let phi = self.grid.phi(j);
+            let (dx, dd) = road.tip_slope(phi);
+            let along = total.column(IN_X) * dx + total.column(IN_D) * dd;
             s.distance += total.column(IN_D);
             s.tip_shift += total.column(IN_X);
-            s.effective_radius += total.column(IN_X) * self.grid.phi(j);
+            s.arc_shift += along;
+            s.effective_radius += along * phi;
             s.thickness[j] = total.column(IN_H).into_owned();
             s.stiffness[j] = total.column(IN_E).into_owned();
         }
@@ -613,14 +647,14 @@ pub(super) fn solve_contact_bordered(
             free_radius - load / k_point
         }
     };
-    let mut road = Road {
+    let mut road = Road::new(
         distance,
-        effective_radius: match rolling {
+        match rolling {
             RollingRadius::Given(re) => re,
             RollingRadius::Solve => free_radius - (free_radius - distance) / 3.0,
         },
-        tip_shift: 0.0,
-    };
+        prepared.machine.drum_radius,
+    );
     let free = Free {
         load: match control {
             Control::Load(load) => Some(load),
@@ -646,15 +680,16 @@ pub(super) fn solve_contact_bordered(
         };
         total += report.iterations;
         last = report.iterations;
+        let spin = prepared.kernel.omega;
         let Some(v) = v_lin else {
-            return Ok(finish(&problem, &road, &state, omega, tire, total, last));
+            return Ok(finish(&problem, &road, &state, spin, tire, total, last));
         };
         let new_omega = v / road.effective_radius;
         if (new_omega - omega).abs() <= 1e-12 * omega {
-            return Ok(finish(&problem, &road, &state, omega, tire, total, last));
+            return Ok(finish(&problem, &road, &state, spin, tire, total, last));
         }
         omega = new_omega;
-        prepared.kernel = Kernel::build(tire, omega, &prepared.grid, 0, opts.n_max)?;
+        prepared.set_speed(tire, omega, 0, opts.n_max)?;
     }
     let _ = last;
     Ok(None)

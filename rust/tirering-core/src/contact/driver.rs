@@ -3,10 +3,11 @@
 //! point omega = V / R_e, and the assembled [`ContactSolution`].
 
 use super::newton::{ContactProblem, ContactState, SolveFailure};
-use super::tread::{Road, Tread, node_resultant};
+use super::tread::{Road, TipShift, Tread, node_resultant};
 use super::{ContactOptions, Method};
 use crate::error::{Error, Result, finite, positive};
 use crate::flexibility::{Grid, Kernel};
+use crate::machine::{Direction, Machine};
 use crate::params::Tire;
 
 /// How the vertical position of the road is set.
@@ -67,17 +68,21 @@ pub struct ContactSolution {
     pub fx: f64,
     /// Moment about +Y, the forward-spin sense (N m), about the ring centre.
     pub my: f64,
-    /// Spin speed used (rad/s).
+    /// Spin speed used (rad/s): + in the +theta sense, so < 0 in reverse.
     pub omega: f64,
+    /// Drum radius (m); `None` for the flat road.
+    pub drum_radius: Option<f64>,
+    /// Direction of rotation.
+    pub direction: Direction,
     /// Loaded radius R_l (m).
     pub loaded_radius: f64,
     /// Effective rolling radius R_e (m).
     pub effective_radius: f64,
     /// Deflection R + h0 - R_l (m).
     pub deflection: f64,
-    /// Length of the contact on the road, R_e (phi_exit - phi_entry) (m).
+    /// Length of the contact on the road (the arc on a drum), R_e |phi_exit - phi_entry| (m).
     pub contact_length: f64,
-    /// Interpolated leading edge (rad, < 0).
+    /// Interpolated leading edge (rad; < 0 forward, > 0 in reverse).
     pub phi_entry: f64,
     /// Interpolated trailing edge (rad).
     pub phi_exit: f64,
@@ -91,30 +96,53 @@ pub struct ContactSolution {
     pub residual: f64,
 }
 
-/// A prepared problem: grid, kernel and tread for one tire and speed.
+/// A prepared problem: grid, kernel and tread for one tire, speed and machine.
 #[derive(Debug, Clone)]
 pub struct Prepared {
     /// Grid of nodes.
     pub grid: Grid,
-    /// Flexibility kernel.
+    /// Flexibility kernel (built for the signed spin: omega < 0 in reverse).
     pub kernel: Kernel,
     /// Tread per node.
     pub tread: Tread,
+    /// The machine (drum radius, direction).
+    pub machine: Machine,
 }
 
 impl Prepared {
-    /// Build grid, kernel (modes `n_min..=n_max`) and uniform tread.
+    /// Build grid, kernel (modes `n_min..=n_max`) and uniform tread for the spin speed
+    /// `omega >= 0` (rad/s) turning in the direction of `opts.machine`.
     pub fn new(tire: &Tire, omega: f64, n_min: usize, opts: &ContactOptions) -> Result<Prepared> {
         tire.validate()?;
         opts.validate()?;
+        opts.machine.validate(tire, opts.window)?;
         let grid = Grid::window(opts.window, opts.node_spacing, tire.r)?;
-        let kernel = Kernel::build(tire, omega, &grid, n_min, opts.n_max)?;
+        let kernel = Kernel::build(
+            tire,
+            opts.machine.direction.sign() * omega,
+            &grid,
+            n_min,
+            opts.n_max,
+        )?;
         let tread = Tread::uniform(tire, &grid, opts.tread_moment);
         Ok(Prepared {
             grid,
             kernel,
             tread,
+            machine: opts.machine,
         })
+    }
+
+    /// Rebuild the kernel for a new spin speed `omega >= 0` (same grid, machine).
+    pub fn set_speed(&mut self, tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<()> {
+        self.kernel = Kernel::build(
+            tire,
+            self.machine.direction.sign() * omega,
+            &self.grid,
+            n_min,
+            n_max,
+        )?;
+        Ok(())
     }
 
     /// The problem view.
@@ -124,6 +152,7 @@ impl Prepared {
             grid: &self.grid,
             tread: &self.tread,
             radius,
+            machine: self.machine,
         }
     }
 }
@@ -132,7 +161,7 @@ impl Prepared {
 struct Driver<'a> {
     tire: &'a Tire,
     opts: &'a ContactOptions,
-    tip_shift: f64,
+    shift: TipShift,
     total_iterations: usize,
     last_iterations: usize,
     last_residual: f64,
@@ -200,7 +229,8 @@ impl<'a> Driver<'a> {
                 RollingRadius::Given(re) => re,
                 RollingRadius::Solve => re_guess,
             },
-            tip_shift: self.tip_shift,
+            shift: self.shift,
+            drum_radius: problem.machine.drum_radius,
         };
         self.contact(problem, &road, state)?;
         let check = |state: &ContactState,
@@ -265,8 +295,9 @@ fn fz_of(problem: &ContactProblem, road: &Road, state: &ContactState) -> f64 {
         .sum()
 }
 
-/// Solve the standalone ring's contact with a flat road (rim fixed, modes n >= 0),
-/// SPEC §4, for the given load or loaded radius, rolling radius rule and speed.
+/// Solve the standalone ring's contact (rim fixed, modes n >= 0) with the road or drum
+/// of `opts.machine`, turning in its direction (SPEC §4, §10), for the given load or
+/// loaded radius, rolling radius rule and speed (a magnitude; the direction gives the sign).
 ///
 /// Newton (the default method) solves load control and the R_e rule as one bordered
 /// system ([`super::bordered`]); should that not converge cleanly the nested drivers
@@ -350,7 +381,7 @@ fn solve_contact_with(
     let mut driver = Driver {
         tire,
         opts,
-        tip_shift: 0.0,
+        shift: TipShift::ZERO,
         total_iterations: 0,
         last_iterations: 0,
         last_residual: 0.0,
@@ -389,11 +420,19 @@ fn solve_contact_with(
             });
         }
         omega = new_omega;
-        prepared.kernel = Kernel::build(tire, omega, &prepared.grid, 0, opts.n_max)?;
+        prepared.set_speed(tire, omega, 0, opts.n_max)?;
     }
     let (road, rl) = result?;
     let problem = prepared.problem(tire.r);
-    Ok(assemble(&problem, &road, &state, omega, rl, tire, &driver))
+    Ok(assemble(
+        &problem,
+        &road,
+        &state,
+        prepared.kernel.omega,
+        rl,
+        tire,
+        &driver,
+    ))
 }
 
 fn run_control(
@@ -414,7 +453,7 @@ fn run_control(
 }
 
 /// One contact solve on a prepared problem at its fixed speed (any mode range), with
-/// every stuck tip shifted by `tip_shift` along x (the belt slip of the rolling model).
+/// every stuck tip shifted by `shift` (the belt slip of the rolling model).
 /// `control` sets the road distance from the ring centre (`LoadedRadius`) or the load.
 /// `state` is the warm start and receives the solution.
 pub fn solve_prepared(
@@ -422,14 +461,14 @@ pub fn solve_prepared(
     tire: &Tire,
     control: Control,
     rolling: RollingRadius,
-    tip_shift: f64,
+    shift: TipShift,
     opts: &ContactOptions,
     state: &mut ContactState,
 ) -> Result<ContactSolution> {
     let mut driver = Driver {
         tire,
         opts,
-        tip_shift,
+        shift,
         total_iterations: 0,
         last_iterations: 0,
         last_residual: 0.0,
@@ -594,7 +633,7 @@ pub(crate) fn solution_of(
     let driver = Driver {
         tire,
         opts: &opts,
-        tip_shift: road.tip_shift,
+        shift: road.shift,
         total_iterations: total,
         last_iterations: last,
         last_residual: problem.residual(road, state),
@@ -629,6 +668,8 @@ fn assemble(
         fx: 0.0,
         my: 0.0,
         omega,
+        drum_radius: road.drum_radius,
+        direction: problem.machine.direction,
         loaded_radius: rl,
         effective_radius: road.effective_radius,
         deflection: tire.free_radius() - rl,
@@ -664,7 +705,7 @@ fn assemble(
         s.phi_entry = pe;
         s.phi_exit = px;
         s.entry_shear = ve;
-        s.contact_length = road.effective_radius * (px - pe);
+        s.contact_length = road.effective_radius * (px - pe).abs();
     }
     s
 }

@@ -1,12 +1,17 @@
-//! Flat-road contact of the flexible ring (SPEC §4, paper eqs. 9–13).
+//! Contact of the flexible ring with the flat road or a drum (SPEC §4, §10, paper
+//! eqs. 9–13).
 //!
 //! Massless tread springs sit on the ring at the grid nodes. A tip in contact sticks
-//! to the road (full adhesion) at `x = R_e phi + tip_shift`, `z = -R_l`. The ring
-//! displacements `U` and the nodal generalised forces `Q(U)` satisfy `U = T Q(U)`.
+//! to the road (full adhesion) at the arc `s = R_e phi` from the contact centre: on the
+//! flat road at `x = s`, `z = -R_l`; on a drum of radius R_d at `x = R_d sin(s/R_d)`,
+//! `z = -R_l - 2 R_d sin^2(s/(2 R_d))` ([`Road::tip`], shifted by the belt slip in the
+//! rolling model). The ring displacements `U` and the nodal generalised forces `Q(U)`
+//! satisfy `U = T Q(U)`.
 //!
 //! Rooms:
-//! - [`tread`]: the tread law — kinematics of a stuck tip, node forces and their
-//!   Jacobian, the resultant on the ring; the [`Tread`] and [`Road`] types.
+//! - [`tread`]: the tread law — where a stuck tip sits on the road or drum
+//!   ([`Road::tip`]), its kinematics, node forces and their Jacobian, the resultant on
+//!   the ring; the [`Tread`], [`Road`] and [`TipShift`] types.
 //! - [`newton`]: the standalone re-linearised Newton / active-set solve of one
 //!   contact problem ([`ContactProblem::solve`]).
 //! - [`band`]: the chord-Newton band solver of the time loop ([`BandSolver`]).
@@ -32,11 +37,12 @@ pub use driver::{
 };
 pub use newton::{ContactProblem, ContactState, SolveFailure, SolveReport};
 pub use tread::{
-    NodeForces, Road, Tread, TreadSpring, node_forces, node_resultant, node_resultant_at,
+    NodeForces, Road, TipShift, Tread, TreadSpring, node_forces, node_resultant, node_resultant_at,
     tread_kinematics,
 };
 
 use crate::error::{Error, Result};
+use crate::machine::Machine;
 
 /// Iterative method of the contact solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,6 +70,8 @@ pub struct ContactOptions {
     pub max_iterations: usize,
     /// Newton (default) or plain substitution.
     pub method: Method,
+    /// The machine: drum radius (or flat road) and direction of rotation (SPEC §10).
+    pub machine: Machine,
 }
 
 impl Default for ContactOptions {
@@ -76,6 +84,7 @@ impl Default for ContactOptions {
             tol: 1e-10,
             max_iterations: 50,
             method: Method::Newton,
+            machine: Machine::FLAT,
         }
     }
 }

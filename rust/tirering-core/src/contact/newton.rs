@@ -8,6 +8,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::Method;
 use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces, tread_kinematics};
 use crate::flexibility::{Grid, Kernel};
+use crate::machine::{Direction, Machine};
 
 /// Iterate of a contact solve: ring displacements at every node and the active set.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +40,9 @@ pub struct ContactProblem<'a> {
     pub tread: &'a Tread,
     /// Ring radius R (m).
     pub radius: f64,
+    /// The machine: its drum radius goes into every [`Road`] the drivers build, its
+    /// direction decides which edge is the leading one.
+    pub machine: Machine,
 }
 
 /// Why a single contact solve stopped without a solution.
@@ -84,27 +88,21 @@ pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) ->
 }
 
 impl<'a> ContactProblem<'a> {
-    fn x_tip(&self, road: &Road, j: usize) -> f64 {
-        road.effective_radius * self.grid.phi(j) + road.tip_shift
-    }
-
     /// Tread kinematics at node j for the iterate `u`.
     pub fn kinematics(&self, road: &Road, j: usize, u: &Vector3<f64>) -> (f64, f64) {
-        tread_kinematics(
-            self.grid.phi(j),
-            self.x_tip(road, j),
-            road.distance,
-            self.radius,
-            u,
-        )
+        let phi = self.grid.phi(j);
+        let (x, depth) = road.tip(phi);
+        tread_kinematics(phi, x, depth, self.radius, u)
     }
 
     /// Forces at node j for the iterate `u` (whether or not it is active).
     pub fn forces(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeForces {
+        let phi = self.grid.phi(j);
+        let (x, depth) = road.tip(phi);
         node_forces(
-            self.grid.phi(j),
-            self.x_tip(road, j),
-            road.distance,
+            phi,
+            x,
+            depth,
             self.radius,
             u,
             &TreadSpring {
@@ -279,8 +277,9 @@ impl<'a> ContactProblem<'a> {
 
     /// Leading (entry) and trailing (exit) edges of the contact, interpolated where
     /// `u_s` reaches `h_local` between nodes, with the tip shear `v_s` interpolated at
-    /// the entry. Returns `(phi_entry, v_s_entry, phi_exit)`, or `None` when the
-    /// contact touches the window edge or is empty.
+    /// the entry. The leading edge is at phi < 0 forward and at phi > 0 in reverse.
+    /// Returns `(phi_entry, v_s_entry, phi_exit)`, or `None` when the contact touches
+    /// the window edge or is empty.
     pub fn edges(&self, road: &Road, state: &ContactState) -> Option<(f64, f64, f64)> {
         let n = self.grid.len;
         let first = state.active.iter().position(|&a| a)?;
@@ -295,12 +294,18 @@ impl<'a> ContactProblem<'a> {
         let (g0, v0) = gap(first - 1);
         let (g1, v1) = gap(first);
         let t = g0 / (g0 - g1);
-        let phi_entry = self.grid.phi(first - 1) + t * self.grid.dphi;
-        let v_entry = v0 + t * (v1 - v0);
-        let (g2, _) = gap(last);
-        let (g3, _) = gap(last + 1);
+        let low = (
+            self.grid.phi(first - 1) + t * self.grid.dphi,
+            v0 + t * (v1 - v0),
+        );
+        let (g2, v2) = gap(last);
+        let (g3, v3) = gap(last + 1);
         let t = g2 / (g2 - g3);
-        let phi_exit = self.grid.phi(last) + t * self.grid.dphi;
+        let high = (self.grid.phi(last) + t * self.grid.dphi, v2 + t * (v3 - v2));
+        let ((phi_entry, v_entry), (phi_exit, _)) = match self.machine.direction {
+            Direction::Forward => (low, high),
+            Direction::Reverse => (high, low),
+        };
         Some((phi_entry, v_entry, phi_exit))
     }
 }

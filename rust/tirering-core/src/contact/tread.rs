@@ -32,15 +32,113 @@ impl Tread {
     }
 }
 
-/// Position of the road relative to the ring centre.
+/// Shift of the stuck tips relative to the road at rest under the ring centre: the
+/// belt slip of the coupled model (SPEC §5, §10).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TipShift {
+    /// Translation of the road (drum centre) along x relative to the ring centre (m).
+    pub x: f64,
+    /// Shift of the stuck tips along the road surface (m).
+    pub arc: f64,
+}
+
+impl TipShift {
+    /// No shift: the standalone ring.
+    pub const ZERO: TipShift = TipShift { x: 0.0, arc: 0.0 };
+
+    /// Seen from the belt in state `q = [x_b, z_b, theta_b]`: the road translated by
+    /// `-x_b`, the tips' arc by `-R theta_b`. On the flat road only the sum
+    /// `-x_b - R theta_b` matters; on a drum the two differ.
+    pub fn of_belt(q: &Vector3<f64>, radius: f64) -> TipShift {
+        TipShift {
+            x: -q[0],
+            arc: -radius * q[2],
+        }
+    }
+}
+
+/// Position of the road (flat, or the drum's surface) relative to the ring centre, and
+/// where the tread tips stuck to it sit (SPEC §4, §10).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Road {
-    /// Distance from the ring centre down to the road (m).
+    /// Distance from the ring centre down to the road along the line of centres (m):
+    /// R_l for the standalone ring, R_l + z_b below the belt centre.
     pub distance: f64,
-    /// Effective rolling radius R_e: a stuck tip at node phi sits at x = R_e phi + shift.
+    /// Effective rolling radius R_e: the tip stuck at node phi has travelled the arc
+    /// R_e phi (+ `shift.arc`) along the road from the contact centre.
     pub effective_radius: f64,
-    /// Shift of every stuck tip along x (m); the rolling model uses the belt slip.
-    pub tip_shift: f64,
+    /// Shift of the stuck tips (the belt slip).
+    pub shift: TipShift,
+    /// Drum radius R_d (m); `None` is the flat road.
+    pub drum_radius: Option<f64>,
+}
+
+impl Road {
+    /// The road (or drum) `distance` below the ring centre, rolling radius R_e, no shift.
+    pub fn new(distance: f64, effective_radius: f64, drum_radius: Option<f64>) -> Road {
+        Road {
+            distance,
+            effective_radius,
+            shift: TipShift::ZERO,
+            drum_radius,
+        }
+    }
+
+    /// The road seen from the belt centre in state `q = [x_b, z_b, theta_b]` with the
+    /// spindle (rim centre) at `loaded_radius` above the road (SPEC §5, §10).
+    pub fn at_belt(
+        loaded_radius: f64,
+        effective_radius: f64,
+        q: &Vector3<f64>,
+        radius: f64,
+        drum_radius: Option<f64>,
+    ) -> Road {
+        Road {
+            distance: loaded_radius + q[1],
+            effective_radius,
+            shift: TipShift::of_belt(q, radius),
+            drum_radius,
+        }
+    }
+
+    /// `d(X, D)/ds` at node `phi`: how the stuck tip moves as the arc `s` grows —
+    /// `(1, 0)` on the flat road, `(cos(s/R_d), sin(s/R_d))` on a drum. R_e and the arc
+    /// shift act through `s`; the translation `shift.x` moves X alone, the distance D alone.
+    #[inline]
+    pub fn tip_slope(&self, phi: f64) -> (f64, f64) {
+        match self.drum_radius {
+            None => (1.0, 0.0),
+            Some(rd) => {
+                let s = self.effective_radius * phi + self.shift.arc;
+                let (sa, ca) = (s / rd).sin_cos();
+                (ca, sa)
+            }
+        }
+    }
+
+    /// Where the tip stuck at node `phi` sits: `(X, D)`, X along model x and D the depth
+    /// below the ring centre (z = -D), with the arc `s = R_e phi + shift.arc`.
+    /// Flat road: `X = R_e phi + (shift.x + shift.arc)`, `D = distance`. Drum (centre at `(shift.x,
+    /// -(distance + R_d))`): `X = R_d sin(s/R_d) + shift.x`,
+    /// `D = distance + 2 R_d sin^2(s/(2 R_d))` — `R_d (1 - cos)` without its
+    /// cancellation, so that R_d -> inf recovers the flat road to rounding.
+    #[inline]
+    pub fn tip(&self, phi: f64) -> (f64, f64) {
+        match self.drum_radius {
+            None => (
+                self.effective_radius * phi + (self.shift.x + self.shift.arc),
+                self.distance,
+            ),
+            Some(rd) => {
+                let s = self.effective_radius * phi + self.shift.arc;
+                let h = (0.5 * s / rd).sin();
+                (
+                    rd * (s / rd).sin() + self.shift.x,
+                    self.distance + 2.0 * rd * h * h,
+                )
+            }
+        }
+    }
 }
 
 /// Tread deformation and forces at one node.
@@ -62,16 +160,17 @@ pub struct NodeForces {
     pub sin_cos_eta: (f64, f64),
 }
 
-/// Tread height and shear of a tip stuck at `x_tip` on the road at `distance`.
+/// Tread height and shear of a tip stuck at `(x_tip, -depth)` (ring-centred model
+/// axes; from [`Road::tip`]).
 #[inline]
 pub fn tread_kinematics(
     phi: f64,
     x_tip: f64,
-    distance: f64,
+    depth: f64,
     radius: f64,
     u: &Vector3<f64>,
 ) -> (f64, f64) {
-    let k = kinematics_full(phi, x_tip, distance, radius, u);
+    let k = kinematics_full(phi, x_tip, depth, radius, u);
     (k.0, k.1)
 }
 
@@ -81,15 +180,15 @@ pub fn tread_kinematics(
 fn kinematics_full(
     phi: f64,
     x_tip: f64,
-    distance: f64,
+    depth: f64,
     radius: f64,
     u: &Vector3<f64>,
 ) -> (f64, f64, (f64, f64), (f64, f64)) {
     let (ub, vb, beta) = (u[0], u[1], u[2]);
     let (se, ce) = (phi + beta).sin_cos();
     let (sb, cb) = beta.sin_cos();
-    let us = distance * ce + x_tip * se - (radius + ub) * cb - vb * sb;
-    let vs = -distance * se + x_tip * ce + (radius + ub) * sb - vb * cb;
+    let us = depth * ce + x_tip * se - (radius + ub) * cb - vb * sb;
+    let vs = -depth * se + x_tip * ce + (radius + ub) * sb - vb * cb;
     (us, vs, (se, ce), (sb, cb))
 }
 
@@ -111,12 +210,12 @@ pub struct TreadSpring {
 pub fn node_forces(
     phi: f64,
     x_tip: f64,
-    distance: f64,
+    depth: f64,
     radius: f64,
     u: &Vector3<f64>,
     spring: &TreadSpring,
 ) -> NodeForces {
-    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_full(phi, x_tip, distance, radius, u);
+    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_full(phi, x_tip, depth, radius, u);
     let TreadSpring {
         k_n,
         k_t,
@@ -185,4 +284,65 @@ pub fn node_resultant_at(
     let px = (radius + u[0]) * sp + u[1] * cp;
     let pz = -(radius + u[0]) * cp + u[1] * sp;
     Vector3::new(fx, fz, px * fz - pz * fx + f.q[2] * radius * radius)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn drum(rd: Option<f64>, shift: TipShift) -> Road {
+        Road {
+            distance: 0.315,
+            effective_radius: 0.326,
+            shift,
+            drum_radius: rd,
+        }
+    }
+
+    #[test]
+    fn drum_tip_lies_on_the_drum_circle_at_the_arc_travelled() {
+        let shift = TipShift {
+            x: 3e-4,
+            arc: -2e-4,
+        };
+        let road = drum(Some(0.4267), shift);
+        for k in -40..=40 {
+            let phi = 0.01 * k as f64;
+            let (x, d) = road.tip(phi);
+            // drum centre at (shift.x, -(distance + R_d)); the tip at z = -d
+            let (cx, cz) = (shift.x, -(road.distance + 0.4267));
+            let r = (x - cx).hypot(-d - cz);
+            assert!((r - 0.4267).abs() < 1e-15, "radius {r}");
+            // the angle from the top of the drum is the arc over the radius
+            let angle = (x - cx).atan2(-d - cz);
+            let s = road.effective_radius * phi + shift.arc;
+            assert!((angle - s / 0.4267).abs() < 1e-14, "angle {angle}");
+        }
+    }
+
+    #[test]
+    fn huge_drum_is_the_flat_road() {
+        let shift = TipShift { x: 1e-4, arc: 2e-4 };
+        let flat = drum(None, shift);
+        let big = drum(Some(1e9), shift);
+        for k in -40..=40 {
+            let phi = 0.01 * k as f64;
+            let (xf, df) = flat.tip(phi);
+            let (xb, db) = big.tip(phi);
+            // first order in the curvature: s^2 / (2 R_d) ~ 1e-11 m at the window edge
+            assert!((xf - xb).abs() < 1e-15 && (df - db).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn on_the_flat_road_only_the_sum_of_the_shifts_counts() {
+        let a = drum(None, TipShift { x: 3e-4, arc: 1e-4 });
+        let b = drum(None, TipShift { x: 1e-4, arc: 3e-4 });
+        let c = drum(Some(0.4267), TipShift { x: 3e-4, arc: 1e-4 });
+        let e = drum(Some(0.4267), TipShift { x: 1e-4, arc: 3e-4 });
+        let phi = 0.15;
+        assert_eq!(a.tip(phi), b.tip(phi));
+        // on a drum translating the drum is not sliding along it
+        assert!((c.tip(phi).1 - e.tip(phi).1).abs() > 1e-6);
+    }
 }
