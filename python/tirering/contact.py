@@ -118,14 +118,14 @@ def solve_contact(
     give a :class:`~tirering.Machine` as ``machine`` (not both; its load is used when
     neither ``load`` nor ``loaded_radius`` is given).
 
-    Give ``load`` (N; load control) or ``loaded_radius`` (m; displacement control; on a
-    drum along the line of centres), and the spin as ``omega`` (rad/s, default 0; a
-    magnitude, ``direction`` gives its sense) or ``speed_kmh`` (omega = V / R_e solved as
-    a fixed point; V is the drum surface speed on a drum). R_e is solved so that the
-    tread enters the contact unsheared, unless ``effective_radius`` prescribes it.
-    ``node_spacing`` is the largest arc length R dphi between nodes (m, <= 0.005),
-    ``window`` the half-width of the node window (rad). ``method="substitution"`` runs plain substitution, which diverges for
-    realistic tread stiffness (kept to show it). Raises ParameterError for bad input
+    Give ``load`` (N; load control) or ``loaded_radius`` (m; displacement control; on a drum
+    along the line of centres), and the spin as ``omega`` (rad/s, default 0; a magnitude,
+    ``direction`` gives its sense) or ``speed_kmh`` (omega = V / R_e solved as a fixed
+    point; V is the drum surface speed on a drum). R_e is solved so that the tread enters
+    the contact unsheared, unless ``effective_radius`` prescribes it. ``node_spacing`` is
+    the largest arc length R dphi between nodes (m, <= 0.005), ``window`` the half-width of
+    the node window (rad). ``method="substitution"`` runs plain substitution, which diverges
+    for realistic tread stiffness (kept to show it). Raises ParameterError for bad input
     (including loads that lift off or bottom out the tread) and ConvergenceError.
     """
     tire = units.tire(tire)
