@@ -340,3 +340,60 @@ def test_bad_direction_is_a_parameter_error(tire, bad):
         with pytest.raises(tr.ParameterError) as e:
             call()
         assert e.value.parameter == "direction"
+
+
+# --- the command line -----------------------------------------------------------------
+
+
+def test_cli_harmonics_both_directions_side_by_side(capsys, tmp_path, tire):
+    from tirering.cli import main
+
+    csv = tmp_path / "both.csv"
+    argv = ["harmonics", "--method", "fast", "--runout-mm", "0.2", "--unbalance-kg", "0.015"]
+    argv += ["--unbalance-angle-deg", "90", "--speeds", "60", "--drum-radius", str(LSU)]
+    assert main([*argv, "--both-directions", "--orders", "2", "--quiet", "--csv", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert "forward and reverse" in out and "drum R_d = 0.4267 m" in out
+    import pandas as pd
+
+    t = pd.read_csv(csv).set_index(["signal", "order"])
+    kw = {"unbalance": tr.Unbalance(0.015, math.radians(90)), "runout": tr.Runout.harmonic(Y)}
+    for direction in ("forward", "reverse"):
+        ref = tr.steady_harmonics(tire, 60.0, drum_radius=LSU, direction=direction, **kw)
+        for s in ("fz", "fx"):
+            got = t.loc[(s, 1), f"peak_to_peak_{direction}"]
+            assert got == pytest.approx(ref.harmonics(s).peak_to_peak[0], rel=1e-9)
+    ratio = t.loc[("fx", 1), "reverse_over_forward"]
+    assert ratio == pytest.approx(
+        t.loc[("fx", 1), "peak_to_peak_reverse"] / t.loc[("fx", 1), "peak_to_peak_forward"]
+    )
+
+
+@pytest.mark.parametrize(
+    "argv, word",
+    [
+        (["contact", "--drum-radius", "0.01"], "drum_radius"),
+        (["contact", "--drum-radius", "-1"], "--drum-radius"),
+        (["contact", "--drum-radius", "nan"], "--drum-radius"),
+        (["contact", "--direction", "backward"], "--direction"),
+        (
+            ["harmonics", "--runout-mm", "0.2", "--both-directions", "--direction", "reverse"],
+            "--both-directions",
+        ),
+    ],
+)
+def test_cli_machine_mistakes_are_one_line(capsys, argv, word):
+    from tirering.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tirering: error:") and word in err[0]
+
+
+def test_cli_contact_on_a_drum_in_reverse(capsys, tire):
+    from tirering.cli import main
+
+    assert main(["contact", "--drum-radius", str(LSU), "--direction", "reverse"]) == 0
+    out = capsys.readouterr().out
+    c = tr.solve_contact(tire, 4000.0, drum_radius=LSU, direction="reverse")
+    assert f"{c.contact_length:.6g}" in out and "reverse" in out

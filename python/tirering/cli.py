@@ -29,6 +29,7 @@ import pandas as pd
 from . import units
 from .contact import solve_contact
 from .errors import ConvergenceError, ParameterError
+from .machine import DIRECTIONS
 from .modal import natural_frequencies
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .rolling import METHODS, SIGNALS, Case, speed_sweep
@@ -93,6 +94,28 @@ def add_load(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_LOAD,
         help=f"vertical load on the fixed spindle, N (default: {DEFAULT_LOAD:g})",
     )
+
+
+def add_machine(p: argparse.ArgumentParser) -> None:
+    """``--drum-radius`` and ``--direction``: the machine (SPEC §10)."""
+    p.add_argument(
+        "--drum-radius",
+        type=_real("--drum-radius", "m", low=0.0),
+        default=None,
+        metavar="M",
+        help="radius of the drum road wheel, m: 0.4267 for an 854 mm LSU drum, 0.8535 for a"
+        " 1.707 m HSU drum (default: the flat road)",
+    )
+    p.add_argument(
+        "--direction",
+        choices=DIRECTIONS,
+        default="forward",
+        help="direction of rotation; reverse is the mirror image (default: forward)",
+    )
+
+
+def _road_text(drum_radius: float | None) -> str:
+    return "flat road" if drum_radius is None else f"drum R_d = {drum_radius:g} m"
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
@@ -329,15 +352,25 @@ CONTACT_LINES = (
 
 @command(
     "contact",
-    "solve one standalone-ring contact on a flat road and print its resultants",
+    "solve one standalone-ring contact on the flat road or a drum and print its resultants",
     add_load,
     _contact_options,
+    add_machine,
     add_tire,
 )
 def contact(args: argparse.Namespace) -> None:
     tire = load_tire(args.tire)
-    c = solve_contact(tire, args.load, speed_kmh=args.speed_kmh or None)
-    print(f"contact of {tire.name}, {args.load:g} N at {args.speed_kmh:g} km/h (ISO 8855 axes)")
+    c = solve_contact(
+        tire,
+        args.load,
+        speed_kmh=args.speed_kmh or None,
+        drum_radius=args.drum_radius,
+        direction=args.direction,
+    )
+    print(
+        f"contact of {tire.name}, {args.load:g} N at {args.speed_kmh:g} km/h,"
+        f" {_road_text(args.drum_radius)}, {args.direction} (ISO 8855 axes)"
+    )
     for attr, label, unit in CONTACT_LINES:
         value = getattr(c, attr)
         text = f"{value}" if isinstance(value, int) else f"{value:.6g}"
@@ -423,6 +456,11 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
         help="harmonic orders reported, 1..N, 1..50 (default: 5)",
     )
     p.add_argument(
+        "--both-directions",
+        action="store_true",
+        help="run forward and reverse and show them side by side (default: --direction only)",
+    )
+    p.add_argument(
         "--csv", metavar="FILE", help="also write the table to this CSV file (default: print only)"
     )
 
@@ -443,10 +481,13 @@ _CASE_OPTIONS = (
     add_load,
     add_speeds((60.0,), "60"),
     _harmonics_options,
+    add_machine,
     add_quiet,
 )
 def harmonics(args: argparse.Namespace) -> None:
     csv = _writable("--csv", args.csv) if args.csv else None
+    if args.both_directions and args.direction != "forward":
+        raise CliError("--direction: not together with --both-directions (which runs both)")
     tire = load_tire(args.tire)
     if args.case is not None:
         given = [o for o in _CASE_OPTIONS if getattr(args, o) is not None]
@@ -461,22 +502,31 @@ def harmonics(args: argparse.Namespace) -> None:
             "no non-uniformity given: use --case or e.g. --runout-mm 0.2 or --unbalance-kg 0.015"
         )
     case.check(tire, args.load)  # a mistake fails before any progress is shown
-    df = speed_sweep(
-        tire,
-        args.speeds,
-        args.load,
-        cases={"": case},
-        method=args.method,
-        n_harmonics=max(args.orders, 1),
-        progress=not args.quiet,
-    )
-    if not df.ok.all():
-        bad = df[~df.ok].iloc[0]
-        raise CliError(f"the run at {bad.speed_kmh:g} km/h failed: {bad.error}")
-    table = harmonics_table(df, args.orders)
+    directions = DIRECTIONS if args.both_directions else (args.direction,)
+    tables = []
+    for direction in directions:
+        df = speed_sweep(
+            tire,
+            args.speeds,
+            args.load,
+            cases={"": case},
+            drum_radius=args.drum_radius,
+            direction=direction,
+            method=args.method,
+            n_harmonics=max(args.orders, 1),
+            progress=not args.quiet,
+        )
+        if not df.ok.all():
+            bad = df[~df.ok].iloc[0]
+            raise CliError(f"the run at {bad.speed_kmh:g} km/h ({direction}) failed: {bad.error}")
+        tables.append(harmonics_table(df, args.orders))
+    table = tables[0] if len(tables) == 1 else side_by_side(*tables)
+    turning = "forward and reverse" if args.both_directions else args.direction
     print(
-        f"spindle-force harmonics of {tire.name}, {args.load:g} N, method {args.method};"
-        " peak-to-peak = 2 x amplitude, phase: F = mean + sum A_k cos(k psi - p_k)"
+        f"spindle-force harmonics of {tire.name}, {args.load:g} N,"
+        f" {_road_text(args.drum_radius)}, {turning},"
+        f" method {args.method}; peak-to-peak = 2 x amplitude, phase: F = mean +"
+        " sum A_k cos(k psi - p_k), psi counted in the running direction"
     )
     _print_table(table)
     if csv is not None:
@@ -506,6 +556,21 @@ def harmonics_table(sweep: pd.DataFrame, orders: int) -> pd.DataFrame:
                     }
                 )
     return pd.DataFrame(rows)
+
+
+#: Columns of :func:`harmonics_table` that identify a row.
+_KEYS = ["speed_kmh", "signal", "unit", "order"]
+
+
+def side_by_side(forward: pd.DataFrame, reverse: pd.DataFrame) -> pd.DataFrame:
+    """Two :func:`harmonics_table` frames (forward, reverse) as one: the value columns
+    suffixed ``_forward`` and ``_reverse``, and ``reverse_over_forward``, the ratio of
+    the harmonic peak-to-peak values."""
+    both = forward.merge(reverse, on=_KEYS, suffixes=("_forward", "_reverse"))
+    ratio = both["peak_to_peak_reverse"] / both["peak_to_peak_forward"].where(
+        both["peak_to_peak_forward"] > 0
+    )
+    return both.assign(reverse_over_forward=ratio)
 
 
 def _phase_deg(row: Any, signal: str, k: int) -> float:
