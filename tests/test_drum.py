@@ -237,10 +237,8 @@ def test_reverse_time_stepping_is_the_mirror_image(tire):
     for name, sign in (("fz", 1.0), ("fx", -1.0), ("my", -1.0)):
         a, b = complex_harmonics(rev, name), sign * complex_harmonics(fwd, name)
         assert np.max(np.abs(a - b)) < 1e-7 * load, name
-    # the traces and their means carry the time loop's slow drift of the mean (~1e-5 N
-    # per revolution, which the steady-state test on the harmonics does not see): the
-    # two runs agree to 1.9e-7 of the load after 12 revolutions (docs/model.md)
-    tol = 5e-7 * load
+    # the traces themselves (measured 1.4e-8 of the load on this drum, 2.3e-8 flat)
+    tol = 1e-7 * load
     assert np.max(np.abs(rev.fz - fwd.fz)) < tol
     assert np.max(np.abs(rev.fx + fwd.fx)) < tol
     assert np.max(np.abs(rev.my + fwd.my)) < tol * tire.R
