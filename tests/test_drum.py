@@ -395,3 +395,24 @@ def test_cli_contact_on_a_drum_in_reverse(capsys, tire):
     out = capsys.readouterr().out
     c = tr.solve_contact(tire, 4000.0, drum_radius=LSU, direction="reverse")
     assert f"{c.contact_length:.6g}" in out and "reverse" in out
+
+
+def test_montecarlo_study_on_a_drum(tire):
+    from tirering.montecarlo.runner import evaluate_chunk
+    from tirering.montecarlo.study import Study
+
+    base = {"speeds_kmh": [60.0], "runout": [{"order": 1, "amplitude": Y, "angle": 0.0}]}
+    base["unbalance"] = {"mass": 0.0}
+    flat = evaluate_chunk(Study.from_dict(base), 1, 0, 3)
+    drum = evaluate_chunk(Study.from_dict({**base, "drum_radius": LSU}), 1, 0, 3)
+    ref = tr.steady_harmonics(tire, 60.0, drum_radius=LSU, runout=tr.Runout.harmonic(Y))
+    np.testing.assert_allclose(drum.fz_h1_pp, ref.harmonics("fz").peak_to_peak[0], rtol=1e-9)
+    assert np.all(drum.fz_h1_pp < 0.95 * flat.fz_h1_pp)  # the softer tire on the drum
+    a, b = Study.from_dict(base), Study.from_dict({**base, "drum_radius": LSU})
+    assert a.fingerprint(1, 3, 3) != b.fingerprint(1, 3, 3)
+    with pytest.raises(tr.ParameterError) as e:
+        Study.from_dict({**base, "drum_radius": -1.0})
+    assert e.value.parameter == "drum_radius"
+    with pytest.raises(tr.ParameterError) as e:
+        Study.from_dict({**base, "direction": "sideways"})
+    assert e.value.parameter == "direction"

@@ -48,6 +48,8 @@ def evaluate_chunk(
         threads=threads,
         n_harmonics=study.n_harmonics,
         method=method,
+        drum_radius=study.drum_radius,
+        direction=study.direction,
     )
     names = d["input_names"]
     inputs = pd.DataFrame(d["inputs"], columns=names)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import parameter_error, require_int, require_real
+from ..machine import check_direction, check_drum_radius
 from ..tire import Tire
 
 OUTPUT_KINDS = ("fz", "fx")
@@ -27,6 +28,8 @@ OUTPUT_KINDS = ("fz", "fx")
 STUDY_FIELDS: dict[str, str] = {
     "speeds_kmh": "list of speeds (km/h)",
     "load": "vertical load (N), default 4000",
+    "drum_radius": "radius of the drum road wheel (m), e.g. 0.4267 (854 mm); absent: flat road",
+    "direction": "direction of rotation, 'forward' (default) or 'reverse' (SPEC §10)",
     "outputs": "table: harmonics = highest order reported (1..20, default 10)",
     "unbalance": "table: mass (kg), angle (rad), counterbalance (bool)",
     "runout": "list of {order, amplitude (m), angle (rad)} tread run-out harmonics",
@@ -130,6 +133,8 @@ class Study:
     tire_scatter: tuple = ()
     tire: Tire = field(default_factory=Tire.paper_205_55r16)
     source: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    drum_radius: float | None = None
+    direction: str = "forward"
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], *, base_dir: Path | None = None) -> Study:
@@ -212,6 +217,8 @@ class Study:
             tire_scatter=tuple((k, _dist(f"tire_scatter.{k}", v)) for k, v in scatter.items()),
             tire=tire,
             source=dict(d),
+            drum_radius=check_drum_radius(d.get("drum_radius")),
+            direction=check_direction(d.get("direction", "forward")),
         )
         for name in study.limits:
             if name not in study.output_columns():
@@ -258,6 +265,8 @@ class Study:
                 self.load,
                 self.n_harmonics,
                 self.tire.to_dict(),
+                self.drum_radius,
+                self.direction,
                 seed,
                 n,
                 chunk_size,
