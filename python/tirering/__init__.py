@@ -11,6 +11,7 @@ Quick use::
 
 from .contact import ContactResult, load_deflection, solve_contact, tread_kinematics
 from .errors import ConvergenceError, ParameterError
+from .fit import FitResult, fit_tir, fit_tire
 from .identify import Identification, identify, read_measurements
 from .machine import HSU_DRUM_RADIUS, LSU_DRUM_RADIUS, Machine, min_drum_radius
 from .modal import (
@@ -60,6 +61,9 @@ __all__ = [
     "SteadyHarmonics",
     "ContactResult",
     "ConvergenceError",
+    "FitResult",
+    "fit_tir",
+    "fit_tire",
     "ParameterError",
     "Tire",
     "flexibility_matrix",

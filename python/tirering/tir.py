@@ -6,6 +6,9 @@ FREQ_WINDUP)^2, DAMP_LONG -> zeta_bx = zeta_bz, DAMP_WINDUP -> zeta_bt. UNLOADED
 WIDTH, NOMPRES, FNOMIN and VERTICAL_STIFFNESS are kept as metadata; the flexible ring
 comes from ``base`` (default: the paper's tire) and is never rewritten silently.
 
+:func:`mf61_targets` turns the file's MF 6.1 vertical, contact-patch and rolling-radius
+characteristics (SPEC §11) into fit targets for the flexible ring.
+
 This module is a parser only: it knows nothing of the model (the comparison of a
 tire with its file lives in :mod:`tirering.fit`).
 """
@@ -69,7 +72,8 @@ def read_tir(path: str | Path) -> dict[str, dict[str, float | str]]:
     return sections
 
 
-def _lookup(sections: dict[str, dict[str, float | str]], key: str, section: str) -> Any:
+def tir_value(sections: dict[str, dict[str, float | str]], key: str, section: str) -> Any:
+    """``key`` from ``section`` (or, failing that, from any section); None if absent."""
     if key in sections.get(section, {}):
         return sections[section][key]
     for values in sections.values():
@@ -84,7 +88,7 @@ def rigid_ring_from_tir(path: str | Path) -> tuple[dict[str, float], dict[str, A
     sections = read_tir(path)
     vals: dict[str, float] = {}
     for key, section in REQUIRED.items():
-        v = _lookup(sections, key, section)
+        v = tir_value(sections, key, section)
         allowed = "present in the .tir file as a number"
         if v is None or isinstance(v, str) or not math.isfinite(v):
             raise parameter_error(key, v, allowed)
@@ -106,7 +110,105 @@ def rigid_ring_from_tir(path: str | Path) -> tuple[dict[str, float], dict[str, A
     }
     meta: dict[str, Any] = {"source": str(path)}
     for key, section in METADATA.items():
-        v = _lookup(sections, key, section)
+        v = tir_value(sections, key, section)
         if v is not None:
             meta[key] = v
     return params, meta
+
+
+def _number(sections: dict[str, dict[str, float | str]], key: str, section: str) -> float | None:
+    v = tir_value(sections, key, section)
+    if v is None:
+        return None
+    if isinstance(v, str) or not math.isfinite(v):
+        raise parameter_error(key, v, "a finite number in the .tir file")
+    return float(v)
+
+
+def _required(sections: dict[str, dict[str, float | str]], key: str, section: str) -> float:
+    v = _number(sections, key, section)
+    if v is None or v <= 0:
+        raise parameter_error(key, v, f"present in [{section}] of the .tir file and > 0")
+    return v
+
+
+#: Target loads of :func:`mf61_targets`, as fractions of FNOMIN (SPEC §11).
+LOAD_FRACTIONS = (0.5, 1.0, 1.5)
+#: Tolerance of each MF 6.1 target (SPEC §11); the target's sd is a third of it.
+TOLERANCE = {
+    "deflection": 0.03,
+    "vertical_stiffness": 0.03,
+    "contact_length": 0.05,
+    "effective_radius": 0.10,
+}
+
+
+def mf61_targets(path: str | Path) -> list[dict[str, Any]]:
+    """Fit targets from the MF 6.1 formulas of a ``.tir`` file (SPEC §11), at nominal
+    pressure and zero speed, loads 0.5, 1.0, 1.5 FNOMIN:
+
+    - ``free_radius`` = UNLOADED_RADIUS (R0);
+    - ``deflection``: R0 - R_l with the MF loaded radius R_l = R_Omega - rho, where
+      R_Omega = Q_RE0 R0 (zero speed) and rho solves F_z = (Q_FZ1 rho/R0 + Q_FZ2
+      (rho/R0)^2) F_z0 with Q_FZ1 = sqrt((C_z R0/F_z0)^2 - 4 Q_FZ2) unless the file
+      gives a non-zero Q_FZ1 (Q_FZ2 = 0 where absent). So the target is rho +
+      (1 - Q_RE0) R0: the model's deflection is measured from its free radius R0,
+      MF's rho from R_Omega (0.12 mm apart for the shared file, 0.5 % of rho at FNOMIN);
+    - ``vertical_stiffness`` at F_z0: dF_z/drho = sqrt(Q_FZ1^2 + 4 Q_FZ2) F_z0/R0 (= C_z
+      when Q_FZ1 is computed);
+    - ``contact_length`` 2a, a = R0 (Q_RA2 F_z/(C_z R0) + Q_RA1 sqrt(F_z/(C_z R0))),
+      where Q_RA1 and Q_RA2 are given;
+    - ``effective_radius`` R_e = R0 Q_RE0 - (F_z0/C_z)(DREFF atan(BREFF F_z/F_z0)
+      + FREFF F_z/F_z0), where BREFF, DREFF and FREFF are given (Q_RE0 = 1 if absent).
+
+    Each row carries ``tolerance`` (SPEC §11: 3 %, 3 %, 5 %, 10 % of the drop) and an
+    sd of a third of it. A missing or non-positive UNLOADED_RADIUS, FNOMIN or
+    VERTICAL_STIFFNESS is a ParameterError naming the key."""
+    sections = read_tir(path)
+    r0 = _required(sections, "UNLOADED_RADIUS", "DIMENSION")
+    fz0 = _required(sections, "FNOMIN", "VERTICAL")
+    cz = _required(sections, "VERTICAL_STIFFNESS", "VERTICAL")
+    q_fz2 = _number(sections, "Q_FZ2", "VERTICAL") or 0.0
+    q_fz1 = _number(sections, "Q_FZ1", "VERTICAL") or 0.0
+    if q_fz2 < 0:
+        raise parameter_error("Q_FZ2", q_fz2, ">= 0")
+    if q_fz1 == 0.0:
+        disc = (cz * r0 / fz0) ** 2 - 4.0 * q_fz2
+        if disc <= 0:
+            raise parameter_error("Q_FZ2", q_fz2, f"< (C_z R0 / F_z0)^2 / 4 = {disc / 4 + q_fz2:g}")
+        q_fz1 = math.sqrt(disc)
+    elif q_fz1 < 0:
+        raise parameter_error("Q_FZ1", q_fz1, "> 0")
+
+    def row(quantity: str, value: float, load: float | None = None) -> dict[str, Any]:
+        tol = TOLERANCE.get(quantity, math.nan)
+        scale = r0 - value if quantity == "effective_radius" else value
+        return {
+            "quantity": quantity,
+            "value": value,
+            "load": math.nan if load is None else load,
+            "sd": scale * tol / 3.0,
+            "tolerance": tol,
+        }
+
+    q_re0 = _number(sections, "Q_RE0", "VERTICAL") or 1.0
+    rows = [row("free_radius", r0)]
+    loads = [f * fz0 for f in LOAD_FRACTIONS]
+    for fz in loads:
+        f = fz / fz0
+        x = 2.0 * f / (q_fz1 + math.sqrt(q_fz1**2 + 4.0 * q_fz2 * f))  # rho / R0
+        rows.append(row("deflection", (x + 1.0 - q_re0) * r0, fz))
+    rows.append(row("vertical_stiffness", math.sqrt(q_fz1**2 + 4.0 * q_fz2) * fz0 / r0, fz0))
+    q_ra1 = _number(sections, "Q_RA1", "CONTACT_PATCH")
+    q_ra2 = _number(sections, "Q_RA2", "CONTACT_PATCH")
+    if q_ra1 is not None and q_ra2 is not None:
+        for fz in loads:
+            u = fz / (cz * r0)
+            rows.append(row("contact_length", 2.0 * r0 * (q_ra2 * u + q_ra1 * math.sqrt(u)), fz))
+    breff, dreff, freff = (_number(sections, k, "VERTICAL") for k in ("BREFF", "DREFF", "FREFF"))
+    if breff is not None and dreff is not None and freff is not None:
+        for fz in loads:
+            f = fz / fz0
+            re = r0 * q_re0 - (fz0 / cz) * (dreff * math.atan(breff * f) + freff * f)
+            rows.append(row("effective_radius", re, fz))
+    return rows

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _tirering
+from ._fit import fit_tir
 from .errors import as_real, parameter_error
 from .tir import rigid_ring_from_tir
 
@@ -104,14 +105,27 @@ class Tire:
         return cls(**values, name="paper 205/55R16")
 
     @classmethod
-    def from_tir(cls, path: str | Path, base: Tire | None = None) -> Tire:
-        """The rigid-ring group from an MF-Tyre/MF-Swift ``.tir`` file on top of ``base``
-        (default: the paper's tire) for the flexible ring. UNLOADED_RADIUS, WIDTH,
-        NOMPRES, FNOMIN and VERTICAL_STIFFNESS are kept in ``metadata``; see
+    def from_tir(cls, path: str | Path, base: Tire | None = None, *, fit: bool = True) -> Tire:
+        """A whole tire from an MF-Tyre/MF-Swift ``.tir`` file (SPEC §8, §11).
+
+        ``fit=True``: the rigid-ring group from the file; b = WIDTH, p0 = NOMPRES,
+        R + h0 = UNLOADED_RADIUS; the flexible ring of ``base`` (default: the paper's
+        tire), scaled to that size, fitted to the file's MF 6.1 load-deflection curve,
+        vertical stiffness, contact length and rolling radius. ``metadata["fit"]`` says
+        what was fitted and how well; :func:`tirering.fit.fit_tir` returns the whole
+        :class:`~tirering.fit.FitResult` (residual and identifiability tables). Cached
+        per file and modification time.
+
+        ``fit=False``: the rigid-ring group from the file on the flexible ring of
+        ``base``, untouched. UNLOADED_RADIUS, WIDTH, NOMPRES, FNOMIN and
+        VERTICAL_STIFFNESS are kept in ``metadata``; see
         :func:`tirering.fit.vertical_stiffness_report` to compare stiffnesses."""
-        params, meta = rigid_ring_from_tir(_existing(path, (".tir",)))
+        p = _existing(path, (".tir",))
         base = base if base is not None else cls.paper_205_55r16()
-        name = f"{base.name} + rigid ring of {Path(path).name}"
+        if fit:
+            return fit_tir(p, base).tire
+        params, meta = rigid_ring_from_tir(p)
+        name = f"{base.name} + rigid ring of {p.name}"
         return dataclasses.replace(base, name=name, metadata=meta, **params)
 
     @classmethod
