@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 import tirering as tr
+from tirering.cli import main
 from tirering.fit import read_targets
 
 #: A tire that is not the paper's: six fields changed by 10-50 %, same free radius.
@@ -241,3 +242,46 @@ def test_unknown_quantity_lists_the_allowed():
         read_targets([{"quantity": "Deflexion", "value": 1.0, "load": 1.0}])
     for q in tr.fit.QUANTITIES:
         assert q in info.value.allowed
+
+
+# ---------------------------------------------------------------------------- CLI
+
+
+def _cli_fails(capsys, argv, *words):
+    assert main(argv) == 2, argv
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tirering: error: "), captured.err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+def test_cli_fit_targets_csv(capsys, tmp_path, tire):
+    f = _frequencies(tire.replace(k_u=tire.k_u * 1.2), 4)
+    csv = tmp_path / "targets.csv"
+    csv.write_text(
+        "quantity,value,n\n" + "".join(f"frequency,{float(f[n])!r},{n}\n" for n in (2, 3, 4))
+    )
+    out = tmp_path / "my_tire.toml"
+    argv = ["fit", str(csv), "--start", "paper", "--free", "k_u", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "residuals:" in text and "identifiability" in text and "frequency n=3" in text
+    fitted = tr.Tire.from_file(out)
+    assert fitted.k_u == pytest.approx(tire.k_u * 1.2, rel=1e-6)
+    assert fitted.EI == tire.EI  # not free: untouched
+
+
+def test_cli_fit_mistakes(capsys, tmp_path):
+    csv = tmp_path / "t.csv"
+    csv.write_text("quantity,value,load\ndeflection,0.01,-5\n")
+    out = str(tmp_path / "o.toml")
+    _cli_fails(capsys, ["fit", "--out", out], "TARGETS.csv", "--tir")
+    _cli_fails(capsys, ["fit", str(csv), "--tir", "x.tir", "--out", out], "TARGETS.csv")
+    _cli_fails(capsys, ["fit", str(csv), "--out", str(tmp_path / "o.json")], "--out", ".toml")
+    _cli_fails(capsys, ["fit", str(csv), "--out", out], "targets[0].load")
+    _cli_fails(capsys, ["fit", str(tmp_path / "none.csv"), "--out", out], "no such file")
+    _cli_fails(capsys, ["fit", "--tir", str(tmp_path / "none.tir"), "--out", out], "--tir")
+    _cli_fails(capsys, ["fit", str(csv), "--start", "nope", "--out", out], "--start")
+    _cli_fails(capsys, ["fit", str(csv), "--free", "k_u,,EI", "--out", out], "--free")
+    assert not (tmp_path / "o.toml").exists()

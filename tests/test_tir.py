@@ -1,4 +1,5 @@
-"""MF-Tyre .tir property files set the rigid-ring group only (SPEC §8)."""
+"""MF-Tyre .tir property files: the rigid-ring group (``fit=False``, SPEC §8) and the
+whole tire with the flexible ring fitted to the file's MF 6.1 characteristics (§11)."""
 
 import math
 from pathlib import Path
@@ -15,8 +16,8 @@ SHARED = DATA / "MagicFormula61_Parameters.tir"
 FIXTURE = DATA / "small_rigid_ring.tir"
 
 
-def test_real_mf61_file(tire):
-    t = tr.Tire.from_tir(SHARED)
+def test_real_mf61_file_rigid_ring_only(tire):
+    t = tr.Tire.from_tir(SHARED, fit=False)
     assert t.m_b == 7.0 and t.I_b == 0.6
     assert t.k_bx == pytest.approx(7.0 * (2 * math.pi * 80.0) ** 2, rel=1e-12)
     assert t.k_bz == t.k_bx
@@ -35,7 +36,7 @@ def test_fixture_and_unknown_sections():
     sections = read_tir(FIXTURE)
     assert sections["SOME_UNKNOWN_SECTION"]["WHATEVER"] == 12.0
     assert sections["UNITS"]["LENGTH"] == "meter"
-    t = tr.Tire.from_tir(FIXTURE)
+    t = tr.Tire.from_tir(FIXTURE, fit=False)
     assert t.m_b == 6.9 and t.zeta_bt == 0.05
     assert t.k_bt == pytest.approx(0.70656 * (2 * math.pi * 9.87) ** 2)
 
@@ -50,7 +51,7 @@ def test_missing_key_is_named(tmp_path):
 
 
 def test_vertical_stiffness_report_uses_coupled_static_state():
-    t = tr.Tire.from_tir(FIXTURE)
+    t = tr.Tire.from_tir(FIXTURE, fit=False)
     report = vertical_stiffness_report(t).set_index("quantity")
     row = report.iloc[0]
     k = tr.static_state(t, 4000.0, 0.0)["tangent_vertical_stiffness"]
@@ -61,6 +62,132 @@ def test_vertical_stiffness_report_uses_coupled_static_state():
 
 
 def test_tir_tire_round_trips_through_toml(tmp_path):
-    t = tr.Tire.from_tir(FIXTURE)
+    t = tr.Tire.from_tir(FIXTURE, fit=False)
     back = tr.Tire.from_toml(t.to_toml())
     assert back == t and back.metadata["FNOMIN"] == 4000.0
+
+
+# ------------------------------------------------ the whole tire fitted to the MF61 file
+
+
+def _mf61(path):
+    """MF 6.1 vertical and contact-patch formulas (SPEC §11), written out here."""
+    s = read_tir(path)
+    r0 = s["DIMENSION"]["UNLOADED_RADIUS"]
+    fz0 = s["VERTICAL"]["FNOMIN"]
+    cz = s["VERTICAL"]["VERTICAL_STIFFNESS"]
+    q2 = s["VERTICAL"]["Q_FZ2"]
+    q1 = math.sqrt((cz * r0 / fz0) ** 2 - 4 * q2)
+    rho = r0 * (-q1 + math.sqrt(q1**2 + 4 * q2)) / (2 * q2)  # F_z(rho) = F_z0
+    u = fz0 / (cz * r0)
+    a = r0 * (s["CONTACT_PATCH"]["Q_RA2"] * u + s["CONTACT_PATCH"]["Q_RA1"] * math.sqrt(u))
+    return {"R0": r0, "Fz0": fz0, "Cz": cz, "rho": rho, "2a": 2 * a}
+
+
+@pytest.fixture(scope="module")
+def mf61_fit():
+    return tr.fit_tir(SHARED)
+
+
+def test_mf61_whole_tire_geometry(mf61_fit):
+    t = mf61_fit.tire
+    sections = read_tir(SHARED)
+    assert t.R + t.h0 == pytest.approx(sections["DIMENSION"]["UNLOADED_RADIUS"], rel=1e-15)
+    assert t.b == sections["DIMENSION"]["WIDTH"]
+    assert t.p0 == sections["OPERATING_CONDITIONS"]["NOMPRES"]
+    rigid = tr.Tire.from_tir(SHARED, fit=False)
+    for f in ("m_b", "I_b", "k_bx", "k_bz", "k_bt", "zeta_bx", "zeta_bz", "zeta_bt"):
+        assert getattr(t, f) == getattr(rigid, f), f
+
+
+def test_mf61_coupled_state_matches_mf61_at_fnomin(mf61_fit):
+    """Deflection and tangent stiffness of the coupled static state within 3 %, contact
+    length within 5 % of the MF 6.1 formulas at FNOMIN (independent of the fit code)."""
+    mf = _mf61(SHARED)
+    st = tr.static_state(mf61_fit.tire, mf["Fz0"], 0.0)
+    deflection = mf["R0"] - st["loaded_radius"]
+    assert deflection == pytest.approx(mf["rho"], rel=0.03)
+    assert st["tangent_vertical_stiffness"] == pytest.approx(mf["Cz"], rel=0.03)
+    assert st["contact_length"] == pytest.approx(mf["2a"], rel=0.05)
+
+
+def test_mf61_fit_says_what_it_fitted(mf61_fit):
+    t = mf61_fit.tire
+    summary = t.metadata["fit"]
+    assert summary["free"] == ", ".join(mf61_fit.free)
+    assert summary["max_rel_error"] == mf61_fit.max_rel_error
+    res = mf61_fit.residuals
+    assert set(res.quantity) == {
+        "free_radius",
+        "deflection",
+        "vertical_stiffness",
+        "contact_length",
+        "effective_radius",
+    }
+    assert res.within_tolerance.dtype == bool and res.tolerance.notna().sum() == len(res) - 1
+    for label in res.label:
+        assert summary["rel_error"][label] == pytest.approx(
+            float(res.set_index("label").rel_error[label]), abs=0
+        )
+    text = mf61_fit.report()
+    assert "deflection@6752N" in text and "identifiability" in text
+    # the same tire, once: Tire.from_tir and Tire.from_file reuse the cached fit
+    assert tr.Tire.from_tir(SHARED) == t and tr.fit_tir(SHARED) is mf61_fit
+    assert tr.Tire.from_file(SHARED) == t
+
+
+def test_mf61_fitted_tire_round_trips_through_toml(mf61_fit, tmp_path):
+    t = mf61_fit.tire
+    back = tr.Tire.from_toml(t.to_toml(tmp_path / "mf61.toml"))
+    assert back == t and back.metadata == t.metadata
+
+
+def _without(text, keys):
+    return "\n".join(
+        line for line in text.splitlines() if line.split("=")[0].strip().upper() not in keys
+    )
+
+
+def test_mf52_file_without_belt_data_names_the_key(tmp_path):
+    """An MF 5.2 file has no [STRUCTURAL] belt data: the first missing key is named."""
+    belt = {"BELT_MASS", "BELT_IXX", "BELT_IYY", "FREQ_LONG", "FREQ_WINDUP", "DAMP_LONG"}
+    path = tmp_path / "mf52.tir"
+    path.write_text(_without(SHARED.read_text().replace("= 61 ", "= 52 "), belt))
+    for fit in (True, False):
+        with pytest.raises(tr.ParameterError) as info:
+            tr.Tire.from_tir(path, fit=fit)
+        assert info.value.parameter == "BELT_MASS"
+
+
+@pytest.mark.parametrize("key", ["VERTICAL_STIFFNESS", "FNOMIN", "UNLOADED_RADIUS", "WIDTH"])
+def test_missing_vertical_data_names_the_key(tmp_path, key):
+    path = tmp_path / "no_key.tir"
+    path.write_text(_without(SHARED.read_text(), {key}))
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_tir(path)
+    assert info.value.parameter == key
+
+
+def test_mf61_targets_follow_the_formulas():
+    rows = {(r["quantity"], r["load"]): r for r in tr.fit.mf61_targets(SHARED)}
+    mf = _mf61(SHARED)
+    assert rows[("deflection", mf["Fz0"])]["value"] == pytest.approx(mf["rho"], rel=1e-12)
+    assert rows[("vertical_stiffness", mf["Fz0"])]["value"] == pytest.approx(mf["Cz"], rel=1e-12)
+    assert rows[("contact_length", mf["Fz0"])]["value"] == pytest.approx(mf["2a"], rel=1e-12)
+    assert sorted(load for q, load in rows if q == "deflection") == [3376.0, 6752.0, 10128.0]
+    # the load-deflection curve is the MF one: F_z(rho) at the three loads
+    s = read_tir(SHARED)["VERTICAL"]
+    q1 = math.sqrt((mf["Cz"] * mf["R0"] / mf["Fz0"]) ** 2 - 4 * s["Q_FZ2"])
+    for fz in (3376.0, 6752.0, 10128.0):
+        x = rows[("deflection", fz)]["value"] / mf["R0"]
+        assert (q1 * x + s["Q_FZ2"] * x**2) * mf["Fz0"] == pytest.approx(fz, rel=1e-12)
+
+
+def test_cli_fit_tir_writes_the_whole_tire(mf61_fit, capsys, tmp_path):
+    from tirering.cli import main
+
+    out = tmp_path / "mf61.toml"
+    assert main(["fit", "--tir", str(SHARED), "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "deflection@6752N" in text and "identifiability" in text
+    assert tr.Tire.from_file(out) == mf61_fit.tire

@@ -14,10 +14,10 @@ import dataclasses
 import math
 import os
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,11 +29,11 @@ from tqdm import tqdm
 from . import _tirering
 from .errors import ConvergenceError, ParameterError, parameter_error, require_real
 from .tir import mf61_targets, read_tir, rigid_ring_from_tir, tir_value
+from .units import KMH, SPEED_KMH_MAX
 
 if TYPE_CHECKING:
     from .tire import Tire
 
-KMH = 1.0 / 3.6
 
 #: quantity -> (model group, needs load, mode-number range or None, description)
 QUANTITIES: dict[str, tuple[str, bool, tuple[int, int] | None, str]] = {
@@ -51,9 +51,7 @@ QUANTITIES: dict[str, tuple[str, bool, tuple[int, int] | None, str]] = {
 #: Default free fields (SPEC §11).
 DEFAULT_FREE = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t", "h0")
 #: Fields allowed to be zero (SPEC §8): fitted linearly with lower bound 0.
-ZERO_ALLOWED = frozenset(
-    {"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"}
-)
+ZERO_ALLOWED = frozenset({"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"})
 #: Fields scaled together by the pre-fit (one common factor) before the full fit.
 _STIFFNESS = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t")
 #: Relative standard error below which a free parameter is "determined".
@@ -62,6 +60,8 @@ DETERMINED = 0.10
 CONFOUNDED = 0.95
 #: Default target uncertainty, relative to the value (to the drop for effective_radius).
 DEFAULT_REL_SD = 0.01
+#: Iterations between finite-difference Jacobians in the Broyden phase of a fit.
+REFRESH = 3
 #: The fit stops once every scaled residual is below this (in units of the row's sd).
 MET = 1e-6
 #: Log-space bound: a > 0 field stays within [start / BOUND, start * BOUND].
@@ -139,8 +139,10 @@ def read_targets(targets: Any) -> pd.DataFrame:
             raise _row_error(i, "load", load, f"empty: {q} is a property of the unloaded tire")
         speed = _cell(frame, i, "speed_kmh")
         speed = 0.0 if math.isnan(speed) else speed
-        if not math.isfinite(speed) or speed < 0 or speed > 400:
-            raise _row_error(i, "speed_kmh", speed, "0 <= speed_kmh <= 400 (default 0)")
+        if not math.isfinite(speed) or speed < 0 or speed > SPEED_KMH_MAX:
+            raise _row_error(
+                i, "speed_kmh", speed, f"0 <= speed_kmh <= {SPEED_KMH_MAX:g} (default 0)"
+            )
         if group in ("modal", "geometry") and speed != 0:
             raise _row_error(i, "speed_kmh", speed, f"0 or empty: {q} is at rest")
         n = _cell(frame, i, "n")
@@ -203,21 +205,23 @@ class _Model:
     quantities (+2 for a tangent stiffness), one wave-frequency listing."""
 
     def __init__(self, targets: pd.DataFrame, drum_radius: float | None) -> None:
-        self.targets = targets
+        self.rows: list[tuple[str, float, float, int]] = [
+            (str(q), float(load), float(v), -1 if math.isnan(n) else int(n))
+            for q, load, v, n in zip(
+                targets.quantity, targets.load, targets.speed_kmh, targets.n, strict=True
+            )
+        ]
         self.drum: dict[str, float] = {} if drum_radius is None else {"drum_radius": drum_radius}
-        group = targets.quantity.map(lambda q: QUANTITIES[q][0])
-        self.coupled = sorted(
-            {(r.load, r.speed_kmh) for r in targets[group == "coupled"].itertuples()}
-        )
-        ring = targets[group == "ring"]
-        self.ring = sorted({(r.load, r.speed_kmh) for r in ring.itertuples()})
+
+        def keys(group: str) -> set[tuple[float, float]]:
+            return {(load, v) for q, load, v, _ in self.rows if QUANTITIES[q][0] == group}
+
+        self.coupled = sorted(keys("coupled"))
+        self.ring = sorted(keys("ring"))
         self.ring_tangent = {
-            (r.load, r.speed_kmh)
-            for r in ring.itertuples()
-            if r.quantity == "ring_vertical_stiffness"
+            (load, v) for q, load, v, _ in self.rows if q == "ring_vertical_stiffness"
         }
-        modal = targets[group == "modal"]
-        self.n_max = int(modal.n.max()) if len(modal) else -1
+        self.n_max = max((n for q, _, _, n in self.rows if q == "frequency"), default=-1)
 
     def _call(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         try:
@@ -246,7 +250,7 @@ class _Model:
 
     def values(self, tire: Tire) -> np.ndarray:
         """Model value of every target row (raises the core's errors)."""
-        coupled = {}
+        coupled: dict[tuple[float, float], dict[str, Any]] = {}
         for load, speed in self.coupled:
             s = self._call(_tirering.rolling_setup, tire, load, speed * KMH)
             coupled[(load, speed)] = {
@@ -262,20 +266,19 @@ class _Model:
         freqs = None
         if self.n_max >= 0:
             freqs = _tirering.wave_frequencies(tire, self.n_max, 0.0)["rot_fwd"] / (2 * math.pi)
-        out = np.empty(len(self.targets))
-        for i, r in enumerate(self.targets.itertuples()):
-            q = r.quantity
+        out = np.empty(len(self.rows))
+        for i, (q, load, speed, n) in enumerate(self.rows):
             if q == "free_radius":
                 out[i] = tire.R + tire.h0
             elif q == "frequency":
                 assert freqs is not None
-                out[i] = freqs[int(r.n)]
+                out[i] = freqs[n]
             elif q == "coupled_frequency":
-                out[i] = coupled[(r.load, r.speed_kmh)]["freqs"][int(r.n) - 1]
+                out[i] = coupled[(load, speed)]["freqs"][n - 1]
             elif q.startswith("ring_"):
-                out[i] = ring[(r.load, r.speed_kmh)][q[5:]]
+                out[i] = ring[(load, speed)][q[5:]]
             else:
-                out[i] = coupled[(r.load, r.speed_kmh)][q]
+                out[i] = coupled[(load, speed)][q]
         if not np.all(np.isfinite(out)):
             raise ConvergenceError("the model gave a non-finite target value")
         return out
@@ -510,13 +513,35 @@ class _Problem:
 
 
 def _least_squares(
-    problem: _Problem, x0: np.ndarray, rel_sd: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    problem: _Problem,
+    x0: np.ndarray,
+    rel_sd: np.ndarray,
+    broyden: bool,
 ) -> Any:
+    """``scipy.optimize.least_squares`` (trf, bounds) on the scaled residuals. With
+    ``broyden`` the Jacobian is a forward difference every ``REFRESH`` iterations and a
+    Broyden rank-1 update in between (one model evaluation per iteration instead of
+    1 + free); the caller polishes with ``broyden=False``."""
     fitted = problem.fitted
     w = problem.sqrt_w[fitted]
+    state: dict[str, Any] = {"x": None, "f": None, "J": None, "age": 0}
+
+    def fd(x: np.ndarray) -> np.ndarray:
+        return w[:, None] * problem.jacobian(x, rel_sd, fitted)
 
     def jac(x: np.ndarray) -> np.ndarray:
-        return w[:, None] * problem.jacobian(x, rel_sd, fitted)
+        f = problem.residual(x, rel_sd)
+        J = state["J"]
+        if not broyden or J is None or state["age"] >= REFRESH:
+            J, state["age"] = fd(x), 0
+        else:
+            step = x - state["x"]
+            ss = float(step @ step)
+            if ss > 0:
+                J = J + np.outer(f - state["f"] - J @ step, step) / ss
+            state["age"] += 1
+        state.update(x=np.array(x), f=f, J=J)
+        return J
 
     def met(intermediate_result: Any) -> None:
         if np.max(np.abs(intermediate_result.fun)) < MET:
@@ -526,24 +551,57 @@ def _least_squares(
         lambda x: problem.residual(x, rel_sd),
         x0,
         jac=jac,
-        bounds=(lower, upper),
+        bounds=(problem.space.lower, problem.space.upper),
         method="trf",
         x_scale=1.0,
-        ftol=1e-12,
-        xtol=1e-10,
-        gtol=1e-12,
-        max_nfev=60,
+        ftol=1e-10,
+        xtol=1e-9,
+        gtol=1e-10,
+        max_nfev=40,
         callback=met,
     )
 
 
+#: Start candidates screened before the local fit: multipliers on (EI, k_v, k_tread_n)
+#: where free, each followed by the common stiffness factor of :func:`_prescale`. The
+#: ring's static response has several local optima (stiff bending on a soft foundation,
+#: or the reverse); the local fit starts from the best candidate.
+SCREEN = ((1.0, 1.0, 1.0), (10.0, 0.01, 0.5), (30.0, 0.01, 0.5), (0.3, 1.0, 1.0), (3.0, 0.1, 1.0))
+
+
+def _screen(problem: _Problem, rel_sd: np.ndarray) -> np.ndarray:
+    """The best of the :data:`SCREEN` candidates (after :func:`_prescale` each) by cost;
+    with fewer than three free stiffness fields only the start itself."""
+    space = problem.space
+    x0 = space.x0()
+    names = ("EI", "k_v", "k_tread_n")
+    idx = {n: space.free.index(n) for n in names if n in space.free}
+    n_stiff = sum(n in _STIFFNESS for n in space.free)
+    candidates = SCREEN if len(idx) >= 2 and n_stiff >= 3 else SCREEN[:1]
+    best, best_cost = x0, math.inf
+    for mult in candidates:
+        x = np.array(x0, dtype=float)
+        for name, m in zip(names, mult, strict=True):
+            if name in idx:
+                j = idx[name]
+                x[j] = x[j] + math.log(m) if space.log[j] else x[j] * m
+        x = _prescale(problem, np.clip(x, space.lower, space.upper), rel_sd)
+        r = problem.residual(x, rel_sd)
+        cost = float(r @ r)
+        if cost < best_cost:
+            best, best_cost = x, cost
+    return best
+
+
 def _prescale(problem: _Problem, x0: np.ndarray, rel_sd: np.ndarray) -> np.ndarray:
-    """One common factor on the free stiffness fields first (a 1-D fit of a few model
-    evaluations), so that a start of another size or build is near the optimum."""
+    """One common factor exp(s) on the free stiffness fields first: up to three
+    Gauss-Newton steps on s (two model evaluations each), so that a start of another
+    size or build is near the optimum before the full fit."""
     idx = [j for j, n in enumerate(problem.space.free) if n in _STIFFNESS]
     if len(idx) < 2:
         return x0
     space = problem.space
+    limit = math.log(BOUND) / 2
 
     def point(s: float) -> np.ndarray:
         x = np.array(x0, dtype=float)
@@ -551,27 +609,21 @@ def _prescale(problem: _Problem, x0: np.ndarray, rel_sd: np.ndarray) -> np.ndarr
             x[j] = x0[j] + s if space.log[j] else x0[j] * math.exp(s)
         return np.clip(x, space.lower, space.upper)
 
-    def cost(s: float) -> float:
-        r = problem.residual(point(s), rel_sd)
-        return float(r @ r)
-
-    # golden-section-free bracket on the log factor: a few secant-like probes
-    best_s, best_c = 0.0, cost(0.0)
-    step = 0.5
-    for _ in range(12):
-        improved = False
-        for s in (best_s + step, best_s - step):
-            if abs(s) > math.log(BOUND) / 2:
-                continue
-            c = cost(s)
-            if c < best_c:
-                best_s, best_c, improved = s, c, True
-                break
-        if not improved:
-            step /= 3.0
-            if step < 0.01:
-                break
-    return point(best_s)
+    s, r = 0.0, problem.residual(point(0.0), rel_sd)
+    h = 0.02
+    for _ in range(3):
+        g = (problem.residual(point(s + h), rel_sd) - r) / h
+        if not np.all(np.isfinite(g)) or float(g @ g) == 0:
+            break
+        trial = float(np.clip(s - float(g @ r) / float(g @ g), -limit, limit))
+        r_trial = problem.residual(point(trial), rel_sd)
+        if float(r_trial @ r_trial) >= float(r @ r):
+            break
+        done = abs(trial - s) < 0.01
+        s, r = trial, r_trial
+        if done:
+            break
+    return point(s)
 
 
 def _identifiability(
@@ -618,7 +670,9 @@ def _identifiability(
     rows = []
     for j, name in enumerate(free):
         partners = {
-            free[m] for m in range(k) if m != j and not np.isnan(corr[j, m]) and abs(corr[j, m]) > CONFOUNDED
+            free[m]
+            for m in range(k)
+            if m != j and not np.isnan(corr[j, m]) and abs(corr[j, m]) > CONFOUNDED
         }
         for g in groups:
             if j in g:
@@ -681,7 +735,9 @@ def run_fit(
     try:
         first = space.tire(space.x0())
     except ParameterError as e:
-        raise parameter_error("start", start.name, f"a valid start tire with R = free_radius - h0 ({e})") from None
+        raise parameter_error(
+            "start", start.name, f"a valid start tire with R = free_radius - h0 ({e})"
+        ) from None
     model = _Model(table, drum_radius)
     disable = None if progress is None else not progress
     with tqdm(desc="fit", unit="eval", delay=1.0, disable=disable, leave=False) as bar:
@@ -695,8 +751,11 @@ def run_fit(
                 ) from None
         rel_sd = problem.rel_sd(first)
         if free:
-            x_start = _prescale(problem, space.x0(), rel_sd)
-            sol = _least_squares(problem, x_start, rel_sd, space.lower, space.upper)
+            x_start = _screen(problem, rel_sd)
+            broyden = len(free) > 2
+            sol = _least_squares(problem, x_start, rel_sd, broyden=broyden)
+            if broyden and sol.status != -2:  # polish with finite differences only
+                sol = _least_squares(problem, sol.x, rel_sd, broyden=False)
             x, converged, message = sol.x, bool(sol.success), str(sol.message)
             if sol.status == -2:  # stopped by `met`
                 converged, message = True, f"every target met to {MET:g} sd"
@@ -712,7 +771,7 @@ def run_fit(
     assert ev is not None
     model_values, rel = ev
     res = table.copy()
-    res.insert(0, "label", [target_label(r) for r in table.to_dict("records")])
+    res.insert(0, "label", [target_label(r) for r in table.to_dict("records")])  # type: ignore[arg-type]
     res["sd"] = res.sd.fillna(pd.Series(rel_sd * problem.denominator(tire), index=res.index))
     res["model"] = model_values
     res["rel_error"] = rel
@@ -769,10 +828,15 @@ def tir_start(path: str | Path, base: Tire) -> Tire:
     )
 
 
-@lru_cache(maxsize=16)
-def _fit_tir_cached(path: str, mtime_ns: int, size: int, base: Tire) -> FitResult:
+#: Fitted ``.tir`` tires by (path, modification time, size, base): a study that names a
+#: ``.tir`` tire fits it once. Bounded (oldest dropped first).
+_TIR_CACHE: OrderedDict[tuple[str, int, int, Any], FitResult] = OrderedDict()
+TIR_CACHE_SIZE = 16
+
+
+def _fit_tir(path: str, base: Tire, progress: bool | None) -> FitResult:
     start = tir_start(path, base)
-    result = run_fit(mf61_targets(path), start)
+    result = run_fit(mf61_targets(path), start, progress=progress)
     r = result.residuals
     summary: dict[str, Any] = {
         "converged": result.converged,
@@ -786,11 +850,19 @@ def _fit_tir_cached(path: str, mtime_ns: int, size: int, base: Tire) -> FitResul
     return dataclasses.replace(result, tire=dataclasses.replace(result.tire, metadata=meta))
 
 
-def fit_tir(path: str | Path, base: Tire) -> FitResult:
+def fit_tir(path: str | Path, base: Tire, progress: bool | None = False) -> FitResult:
     """Fit the flexible ring of ``base`` (scaled by :func:`tir_start`) to the MF 6.1
     characteristics of a ``.tir`` file (:func:`tirering.tir.mf61_targets`). Deterministic
     and cached per (path, modification time, size, base): a study naming a ``.tir`` tire
     fits it once. The fitted tire's ``metadata["fit"]`` summarises the fit."""
     p = Path(path).resolve()
     st = p.stat()
-    return _fit_tir_cached(str(p), st.st_mtime_ns, st.st_size, base)
+    key = (str(p), st.st_mtime_ns, st.st_size, base)
+    if key in _TIR_CACHE:
+        _TIR_CACHE.move_to_end(key)
+        return _TIR_CACHE[key]
+    result = _fit_tir(str(p), base, progress)
+    _TIR_CACHE[key] = result
+    while len(_TIR_CACHE) > TIR_CACHE_SIZE:
+        _TIR_CACHE.popitem(last=False)
+    return result

@@ -1004,6 +1004,98 @@ def identify_command(args: argparse.Namespace) -> None:
         print(f"wrote {outs['plot'].resolve()}")
 
 
+def _fit_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "targets",
+        nargs="?",
+        metavar="TARGETS.csv",
+        help="measured targets: CSV with columns quantity, value, load, speed_kmh, n, sd,"
+        " weight (SPEC §11)",
+    )
+    p.add_argument(
+        "--tir",
+        metavar="FILE",
+        help="instead of TARGETS: a whole tire from an MF-Tyre .tir file (ring fitted to its"
+        " MF 6.1 characteristics)",
+    )
+    p.add_argument(
+        "--start",
+        default="paper",
+        metavar="paper|FILE",
+        help="start tire (with --tir: the flexible ring to scale): 'paper' or a .toml/.tir"
+        " file (default: paper)",
+    )
+    p.add_argument(
+        "--free",
+        metavar="F1,F2,...",
+        help="comma-separated Tire fields to fit (default: EI,k_u,k_v,k_tread_n,k_tread_t,h0)",
+    )
+    p.add_argument("--out", required=True, metavar="TIRE.toml", help="fitted tire (TOML)")
+    p.add_argument(
+        "--drum-radius",
+        type=_real("--drum-radius", "m", low=0.0),
+        default=None,
+        help="targets measured on a drum of this radius, m (default: flat road)",
+    )
+
+
+def _start_tire(text: str) -> Tire:
+    if text == "paper":
+        return Tire.paper_205_55r16()
+    p = Path(text)
+    if not p.is_file():
+        raise CliError(f"--start: not 'paper' and no such file: {text}")
+    try:
+        return Tire.from_file(p)
+    except ParameterError as e:
+        if getattr(e, "parameter", None) == "path":
+            raise CliError(f"--start: {text}: not a .toml or .tir tire file") from None
+        raise
+
+
+@command(
+    "fit",
+    "fit a tire to measured targets (CSV) or build a whole tire from a .tir file",
+    _fit_options,
+    add_quiet,
+)
+def fit(args: argparse.Namespace) -> None:
+    from .fit import fit_tir, fit_tire
+
+    if (args.targets is None) == (args.tir is None):
+        raise CliError("give either TARGETS.csv or --tir FILE")
+    out = _writable("--out", args.out)
+    if out.suffix.lower() != ".toml":
+        raise CliError(f"--out: {args.out} must end in .toml")
+    start = _start_tire(args.start)
+    progress = None if not args.quiet else False
+    if args.tir is not None:
+        if args.free is not None or args.drum_radius is not None:
+            raise CliError("--free and --drum-radius go with TARGETS.csv, not with --tir")
+        tir = Path(args.tir)
+        if not tir.is_file() or tir.suffix.lower() != ".tir":
+            raise CliError(f"--tir: no such .tir file: {args.tir}")
+        result = fit_tir(tir, start, progress=progress)
+    else:
+        if not Path(args.targets).is_file():
+            raise CliError(f"TARGETS: no such file: {args.targets}")
+        free = None
+        if args.free is not None:
+            free = [f.strip() for f in args.free.split(",")]
+            if not all(free):
+                raise CliError(f"--free: not a comma-separated list of fields: {args.free!r}")
+        result = fit_tire(
+            args.targets,
+            start=start,
+            free=free,
+            drum_radius=args.drum_radius,
+            progress=progress,
+        )
+    print(result.report())
+    result.tire.to_toml(out)
+    print(f"wrote {out.resolve()}")
+
+
 # ---------------------------------------------------------------- entry point
 
 

@@ -69,13 +69,15 @@ def fit_tire(
     return _fit.run_fit(targets, start, free, weights, drum_radius, progress)
 
 
-def fit_tir(path: str | Path, base: Tire | None = None) -> FitResult:
+def fit_tir(
+    path: str | Path, base: Tire | None = None, *, progress: bool | None = False
+) -> FitResult:
     """The fit behind ``Tire.from_tir(path, base)``: the flexible ring of ``base``
     (default: the paper's tire) scaled to the file's size and fitted to its MF 6.1
     characteristics (:func:`tirering.tir.mf61_targets`); ``.tire`` is the whole tire.
     Deterministic and cached per file (path, modification time, size) and base."""
     base = base if base is not None else Tire.paper_205_55r16()
-    return _fit.fit_tir(path, base)
+    return _fit.fit_tir(path, base, progress)
 
 
 def vertical_stiffness_report(tire: Tire, load: float | None = None) -> pd.DataFrame:

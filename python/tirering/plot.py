@@ -252,4 +252,61 @@ def uniformity_forecast(
     ax.set_title(title or f"High-speed uniformity forecast, H{order}, band +-2 sd ({direction})")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+
+
+# --- Fitting a tire (SPEC §11) ---------------------------------------------------
+
+_FIT_PANELS = {
+    "deflection": ("deflection", 1e3, "deflection (mm)"),
+    "contact_length": ("contact_length", 1e3, "contact length (mm)"),
+    "vertical_stiffness": ("tangent_vertical_stiffness", 1e-3, "tangent stiffness (kN/m)"),
+    "effective_radius": ("effective_radius", 1e3, "effective rolling radius (mm)"),
+}
+
+
+def fit_curves(
+    result: Any,
+    loads: Sequence[float] | None = None,
+    reference: pd.DataFrame | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Model against targets for a :class:`tirering.fit.FitResult`: one panel per
+    spindle quantity among the targets (deflection, contact length, tangent stiffness,
+    rolling radius) against load. Lines: the fitted tire's coupled static state on a
+    load grid (``loads``; default 0.25..1.15 x the target loads); markers with +-sd
+    bars: the targets; dashed: ``reference`` (columns quantity, load, value, e.g. the
+    MF 6.1 curves from :func:`tirering.tir.mf61_targets` on a finer load grid)."""
+    from .rolling import static_state
+
+    res = result.residuals
+    shown = [q for q in _FIT_PANELS if (res.quantity == q).any()]
+    if not shown:
+        raise ValueError("no spindle quantity (deflection, contact_length, ...) among the targets")
+    target_loads = res.load[res.quantity.isin(shown)]
+    if loads is None:
+        loads = np.linspace(0.25 * target_loads.min(), 1.15 * target_loads.max(), 12)
+    states = [static_state(result.tire, float(f), 0.0) for f in loads]
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.2 * len(shown), 3.6), squeeze=False)
+    for ax, q in zip(axes[0], shown, strict=True):
+        key, scale, label = _FIT_PANELS[q]
+        ax.plot(np.asarray(loads) / 1e3, [s[key] * scale for s in states], label="model (fitted)")
+        rows = res[res.quantity == q]
+        ax.errorbar(
+            rows.load / 1e3,
+            rows.value * scale,
+            yerr=rows.sd * scale,
+            fmt="o",
+            capsize=3,
+            label="targets",
+        )
+        if reference is not None:
+            ref = reference[reference.quantity == q].sort_values("load")
+            if len(ref):
+                ax.plot(ref.load / 1e3, ref.value * scale, "--", color="0.4", label="reference")
+        ax.set_xlabel("load (kN)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend()
+    fig.suptitle(title or result.tire.name)
+    fig.tight_layout()
     return fig

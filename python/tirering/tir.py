@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -134,6 +135,9 @@ def _required(sections: dict[str, dict[str, float | str]], key: str, section: st
 
 #: Target loads of :func:`mf61_targets`, as fractions of FNOMIN (SPEC §11).
 LOAD_FRACTIONS = (0.5, 1.0, 1.5)
+#: Weight of the rows at FNOMIN (the uniformity-test load) relative to 0.5 and 1.5 FNOMIN,
+#: which shape the curve: the ring cannot follow every MF 6.1 curve at once.
+NOMINAL_WEIGHT = 30.0
 #: Tolerance of each MF 6.1 target (SPEC §11); the target's sd is a third of it.
 TOLERANCE = {
     "deflection": 0.03,
@@ -143,27 +147,33 @@ TOLERANCE = {
 }
 
 
-def mf61_targets(path: str | Path) -> list[dict[str, Any]]:
+def mf61_targets(
+    path: str | Path,
+    load_fractions: Sequence[float] = LOAD_FRACTIONS,
+    *,
+    stiffness_at_every_load: bool = False,
+) -> list[dict[str, Any]]:
     """Fit targets from the MF 6.1 formulas of a ``.tir`` file (SPEC §11), at nominal
-    pressure and zero speed, loads 0.5, 1.0, 1.5 FNOMIN:
+    pressure and zero speed, loads ``load_fractions`` x FNOMIN (default 0.5, 1, 1.5):
 
     - ``free_radius`` = UNLOADED_RADIUS (R0);
-    - ``deflection``: R0 - R_l with the MF loaded radius R_l = R_Omega - rho, where
-      R_Omega = Q_RE0 R0 (zero speed) and rho solves F_z = (Q_FZ1 rho/R0 + Q_FZ2
-      (rho/R0)^2) F_z0 with Q_FZ1 = sqrt((C_z R0/F_z0)^2 - 4 Q_FZ2) unless the file
-      gives a non-zero Q_FZ1 (Q_FZ2 = 0 where absent). So the target is rho +
-      (1 - Q_RE0) R0: the model's deflection is measured from its free radius R0,
-      MF's rho from R_Omega (0.12 mm apart for the shared file, 0.5 % of rho at FNOMIN);
-    - ``vertical_stiffness`` at F_z0: dF_z/drho = sqrt(Q_FZ1^2 + 4 Q_FZ2) F_z0/R0 (= C_z
-      when Q_FZ1 is computed);
+    - ``deflection`` rho from F_z = (Q_FZ1 rho/R0 + Q_FZ2 (rho/R0)^2) F_z0 with
+      Q_FZ1 = sqrt((C_z R0/F_z0)^2 - 4 Q_FZ2) unless the file gives a non-zero Q_FZ1
+      (Q_FZ2 = 0 where absent), compared with the model's R + h0 - R_l. MF measures
+      rho from R_Omega = Q_RE0 R0 (0.12 mm below R0 for the shared file, 0.5 % of rho
+      at FNOMIN); the target is rho itself, the stricter of the two readings here;
+    - ``vertical_stiffness`` at F_z0 (at every load with ``stiffness_at_every_load``):
+      dF_z/drho = sqrt(Q_FZ1^2 + 4 Q_FZ2 F_z/F_z0) F_z0/R0 (= C_z at F_z0 when Q_FZ1 is
+      computed);
     - ``contact_length`` 2a, a = R0 (Q_RA2 F_z/(C_z R0) + Q_RA1 sqrt(F_z/(C_z R0))),
       where Q_RA1 and Q_RA2 are given;
     - ``effective_radius`` R_e = R0 Q_RE0 - (F_z0/C_z)(DREFF atan(BREFF F_z/F_z0)
       + FREFF F_z/F_z0), where BREFF, DREFF and FREFF are given (Q_RE0 = 1 if absent).
 
-    Each row carries ``tolerance`` (SPEC §11: 3 %, 3 %, 5 %, 10 % of the drop) and an
-    sd of a third of it. A missing or non-positive UNLOADED_RADIUS, FNOMIN or
-    VERTICAL_STIFFNESS is a ParameterError naming the key."""
+    Each row carries ``tolerance`` (SPEC §11: 3 %, 3 %, 5 %, 10 % of the drop), an sd
+    of a third of it and a weight (:data:`NOMINAL_WEIGHT` at FNOMIN, 1 elsewhere). A
+    missing or non-positive UNLOADED_RADIUS, FNOMIN or VERTICAL_STIFFNESS is a
+    ParameterError naming the key."""
     sections = read_tir(path)
     r0 = _required(sections, "UNLOADED_RADIUS", "DIMENSION")
     fz0 = _required(sections, "FNOMIN", "VERTICAL")
@@ -188,17 +198,21 @@ def mf61_targets(path: str | Path) -> list[dict[str, Any]]:
             "value": value,
             "load": math.nan if load is None else load,
             "sd": scale * tol / 3.0,
+            "weight": NOMINAL_WEIGHT if load == fz0 else 1.0,
             "tolerance": tol,
         }
 
     q_re0 = _number(sections, "Q_RE0", "VERTICAL") or 1.0
     rows = [row("free_radius", r0)]
-    loads = [f * fz0 for f in LOAD_FRACTIONS]
+    loads = [float(f) * fz0 for f in load_fractions]
     for fz in loads:
         f = fz / fz0
         x = 2.0 * f / (q_fz1 + math.sqrt(q_fz1**2 + 4.0 * q_fz2 * f))  # rho / R0
-        rows.append(row("deflection", (x + 1.0 - q_re0) * r0, fz))
-    rows.append(row("vertical_stiffness", math.sqrt(q_fz1**2 + 4.0 * q_fz2) * fz0 / r0, fz0))
+        rows.append(row("deflection", x * r0, fz))
+    for fz in loads:  # dF_z/drho = (Q_FZ1 + 2 Q_FZ2 rho/R0) F_z0/R0 = C_z at F_z0
+        k = math.sqrt(q_fz1**2 + 4.0 * q_fz2 * fz / fz0) * fz0 / r0
+        if fz == fz0 or stiffness_at_every_load:
+            rows.append(row("vertical_stiffness", k, fz))
     q_ra1 = _number(sections, "Q_RA1", "CONTACT_PATCH")
     q_ra2 = _number(sections, "Q_RA2", "CONTACT_PATCH")
     if q_ra1 is not None and q_ra2 is not None:
