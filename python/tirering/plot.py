@@ -283,13 +283,16 @@ def fit_curves(
     if not shown:
         raise ValueError("no spindle quantity (deflection, contact_length, ...) among the targets")
     target_loads = res.load[res.quantity.isin(shown)]
-    if loads is None:
-        loads = np.linspace(0.25 * target_loads.min(), 1.15 * target_loads.max(), 12)
-    states = [static_state(result.tire, float(f), 0.0) for f in loads]
+    grid = (
+        np.linspace(0.25 * target_loads.min(), 1.15 * target_loads.max(), 12)
+        if loads is None
+        else np.asarray(loads, dtype=float)
+    )
+    states = [static_state(result.tire, float(f), 0.0) for f in grid]
     fig, axes = plt.subplots(1, len(shown), figsize=(4.2 * len(shown), 3.6), squeeze=False)
     for ax, q in zip(axes[0], shown, strict=True):
         key, scale, label = _FIT_PANELS[q]
-        ax.plot(np.asarray(loads) / 1e3, [s[key] * scale for s in states], label="model (fitted)")
+        ax.plot(grid / 1e3, [s[key] * scale for s in states], label="model (fitted)")
         rows = res[res.quantity == q]
         ax.errorbar(
             rows.load / 1e3,
