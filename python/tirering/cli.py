@@ -1016,7 +1016,7 @@ def _fit_options(p: argparse.ArgumentParser) -> None:
         "--tir",
         metavar="FILE",
         help="instead of TARGETS: a whole tire from an MF-Tyre .tir file (ring fitted to its"
-        " MF 6.1 characteristics)",
+        " MF 6.1 characteristics; default: none, give TARGETS)",
     )
     p.add_argument(
         "--start",
@@ -1030,7 +1030,7 @@ def _fit_options(p: argparse.ArgumentParser) -> None:
         metavar="F1,F2,...",
         help="comma-separated Tire fields to fit (default: EI,k_u,k_v,k_tread_n,k_tread_t,h0)",
     )
-    p.add_argument("--out", required=True, metavar="TIRE.toml", help="fitted tire (TOML)")
+    p.add_argument("--out", required=True, metavar="TIRE.toml", help="fitted tire (TOML; required)")
     p.add_argument(
         "--drum-radius",
         type=_real("--drum-radius", "m", low=0.0),
