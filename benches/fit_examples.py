@@ -24,7 +24,7 @@ def lab_targets(seed: int = 1) -> tuple[tr.Tire, pd.DataFrame]:
     """Lab-style data of a 'measured' tire (the paper's with five fields changed by
     15-40 %): a load-deflection test on the uniformity machine's fixed spindle
     (deflection at 2..6 kN, tangent stiffness at 4 kN), footprints (contact length),
-    a rolling-radius run and a modal test of the free tire (ring modes n = 2..4),
+    a rolling-radius run and a modal test of the free tire (ring modes n = 1..6),
     each with 1 % (modes 0.5 %) Gaussian measurement noise."""
     paper = tr.Tire.paper_205_55r16()
     truth = paper.replace(EI=2.8, k_u=5.0e5, k_v=2.3e5, k_tread_n=3.3e7, h0=0.0105)
@@ -47,9 +47,9 @@ def lab_targets(seed: int = 1) -> tuple[tr.Tire, pd.DataFrame]:
             rows.append(
                 {"quantity": "effective_radius", "value": s["effective_radius"], "load": load}
             )
-    f = tr.natural_frequencies(truth, n_max=4).f_rot_fwd.to_numpy()
+    f = tr.natural_frequencies(truth, n_max=6).f_rot_fwd.to_numpy()
     rows += [
-        {"quantity": "frequency", "value": f[n], "n": n, "sd": 0.005 * f[n]} for n in (2, 3, 4)
+        {"quantity": "frequency", "value": f[n], "n": n, "sd": 0.005 * f[n]} for n in range(1, 7)
     ]
     df = pd.DataFrame(rows)
     noisy = df.quantity != "free_radius"
