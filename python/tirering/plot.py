@@ -252,6 +252,7 @@ def uniformity_forecast(
     ax.set_title(title or f"High-speed uniformity forecast, H{order}, band +-2 sd ({direction})")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+    return fig
 
 
 # --- Fitting a tire (SPEC §11) ---------------------------------------------------
