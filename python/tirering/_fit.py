@@ -337,7 +337,18 @@ class _Space:
         if self.free_radius is not None:
             h0 = changes.get("h0", self.start.h0)
             changes["R"] = self.free_radius - h0
-        return self.start.replace(**changes)
+        for _ in range(len(self.free) + 1):
+            try:
+                return self.start.replace(**changes)
+            except ParameterError as e:
+                # a zero-allowed field fitted to a value too small to be a Tire field
+                # (below Tire's MAGNITUDE) is its bound: zero
+                name = getattr(e, "parameter", None)
+                j = self.free.index(name) if name in self.free else -1
+                if j < 0 or self.log[j] or not 0 < changes[name] < 1e-6 * self.scale[j]:
+                    raise
+                changes[name] = 0.0
+        raise AssertionError("unreachable")
 
     def relative_jacobian(self, jac: np.ndarray, x: np.ndarray) -> np.ndarray:
         """d r / d ln p from d r / d x (columns of linear fields scaled by p / scale;
