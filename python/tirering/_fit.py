@@ -343,7 +343,7 @@ class _Space:
             except ParameterError as e:
                 # a zero-allowed field fitted to a value too small to be a Tire field
                 # (below Tire's MAGNITUDE) is its bound: zero
-                name = getattr(e, "parameter", None)
+                name = str(getattr(e, "parameter", ""))
                 j = self.free.index(name) if name in self.free else -1
                 if j < 0 or self.log[j] or not 0 < changes[name] < 1e-6 * self.scale[j]:
                     raise
