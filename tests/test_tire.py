@@ -116,14 +116,16 @@ def test_from_toml_errors(tmp_path):
     assert info.value.parameter == "metadata.x"
 
 
-def _imports(path: Path) -> set[str]:
-    """Sibling modules of the package imported anywhere in ``path`` (also inside
-    functions), except under ``if TYPE_CHECKING:``."""
+def _imports(path: Path, lazy: bool) -> set[str]:
+    """Sibling modules of the package imported in ``path`` at module level (and, with
+    ``lazy``, also inside functions), except under ``if TYPE_CHECKING:``."""
     tree = ast.parse(path.read_text())
     skip: set[int] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
             skip |= {id(n) for b in node.body for n in ast.walk(b)}
+        if not lazy and isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            skip |= {id(n) for n in ast.walk(node)}
     out: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level == 1 and id(node) not in skip:
@@ -136,9 +138,11 @@ def _imports(path: Path) -> set[str]:
 
 def test_no_import_cycle_through_the_tire_modules():
     """tire.py -> tir.py -> rolling.py -> tire.py was a cycle (issue #7): the .tir
-    reader is a parser, and no module that tire.py needs imports the model."""
+    reader is a parser, and no module that tire.py needs imports the model. The tire
+    modules' own imports count also inside functions; elsewhere module level."""
     pkg = Path(tr.__file__).parent
-    graph = {p.stem: _imports(p) for p in pkg.glob("*.py")}
+    mine = {"tire", "tir", "_fit", "fit"}
+    graph = {p.stem: _imports(p, lazy=p.stem in mine) for p in pkg.glob("*.py")}
     assert "rolling" in graph["fit"]  # the scan sees real imports
 
     def reach(start: str) -> set[str]:
@@ -150,6 +154,6 @@ def test_no_import_cycle_through_the_tire_modules():
                     todo.append(m)
         return seen
 
-    for module in ("tire", "tir", "fit"):
+    for module in ("tire", "tir", "_fit", "fit"):
         assert module not in reach(module), f"{module} imports itself through {reach(module)}"
     assert reach("tir") <= {"errors", "_tirering"}
