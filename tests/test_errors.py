@@ -13,6 +13,8 @@ EXPECTED = {
     "LiftOff": (tr.ParameterError, "lift_off"),
     "BottomOut": (tr.ParameterError, "bottom_out"),
     "WindowEdge": (tr.ParameterError, "window_edge"),
+    "InvalidChoice": (tr.ParameterError, "invalid"),
+    "Interrupted": (KeyboardInterrupt, None),
     "NoConvergence": (tr.ConvergenceError, None),
 }
 
@@ -32,9 +34,53 @@ def test_variant_maps_to_its_class(variant):
         assert e.reason == reason
         assert e.parameter in str(e)
         assert e.allowed in str(e)
+        assert str(e.value) in str(e)
+    elif cls is KeyboardInterrupt:
+        assert "interrupted" in str(e)
     else:
         assert isinstance(e, RuntimeError)
         assert e.iterations == 7 and e.residual == 0.25
+
+
+def test_unknown_variant_name_is_a_parameter_error():
+    with pytest.raises(tr.ParameterError) as info:
+        _tirering._raise_core_error("NoSuchVariant")
+    assert info.value.parameter == "kind" and info.value.value == "NoSuchVariant"
+
+
+@pytest.mark.parametrize(
+    ("call", "parameter"),
+    [
+        (lambda t: _tirering.solve_contact(t), "load"),
+        (lambda t: _tirering.solve_contact(t, load=4000.0, loaded_radius=0.31), "load"),
+        (lambda t: _tirering.solve_contact(t, load=4000.0, omega=1.0, speed=1.0), "speed"),
+        (lambda t: _tirering.solve_contact(t, load=4000.0, method="bisection"), "method"),
+        (
+            lambda t: _tirering.montecarlo_batch(t, 4000.0, [10.0], {}, 1, 0, 1, method="x"),
+            "method",
+        ),
+        (lambda t: _tirering.montecarlo_batch(t, 4000.0, [10.0], {}, 1, 5, 1), "stop"),
+        (
+            lambda t: _tirering.montecarlo_batch(t, 4000.0, [10.0], {}, 1, 0, 1, threads=0),
+            "threads",
+        ),
+        (
+            lambda t: _tirering.montecarlo_batch(
+                t, 4000.0, [10.0], {"unbalance_mass": ("weibull", 1.0, 1.0)}, 1, 0, 1
+            ),
+            "distribution",
+        ),
+    ],
+)
+def test_binding_input_errors_carry_parameter_value_allowed(tire, call, parameter):
+    """Defect #4: no bare ParameterError: every one names the parameter, the value and
+    the allowed range, and is raised through the one error map."""
+    with pytest.raises(tr.ParameterError) as info:
+        call(tire)
+    e = info.value
+    assert e.parameter == parameter
+    assert e.allowed and e.allowed in str(e)
+    assert e.value is not None
 
 
 FIELDS = list(tr.FIELD_DOCS)

@@ -158,9 +158,11 @@ def test_sampled_runout_equals_its_harmonics(tire):
     b = tr.simulate(
         tire, 60.0, runout=tr.Runout.harmonic(Y, 0.3) + tr.Runout.harmonic(0.05e-3, 1.1, 3)
     )
-    # same physics; differences only from the 1e-10 m contact tolerance, which against
-    # a contact stiffness of ~3e5 N/m allows ~3e-5 N
-    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=1e-4)
+    # same physics; differences only from the 1e-10 m contact tolerance: a step's forces
+    # are accepted within one sub-tolerance correction, which the tread springs under
+    # the patch (k'_E times the contact length, ~3e6 N/m) turn into ~3e-4 N
+    patch = tr.solve_contact(tire, 4000.0).contact_length
+    np.testing.assert_allclose(a.fz, b.fz, rtol=0, atol=tire.k_tread_n * patch * 1e-10)
     h = a.harmonics("fz")
     assert h.amplitude[2] > 10 * h.amplitude[1]  # order 3 of the run-out shows as H3
 

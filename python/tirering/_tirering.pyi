@@ -30,9 +30,12 @@ __all__ = [
     "montecarlo_batch",
     "linear_response",
     "_raise_core_error",
+    "_model_cache_len",
+    "MODEL_CACHE_SIZE",
 ]
 
 CORE_ERROR_VARIANTS: Final[list[str]]
+MODEL_CACHE_SIZE: Final[int]
 
 def validate_tire(tire: Any) -> None: ...
 def paper_tire() -> dict[str, float]: ...
@@ -157,3 +160,4 @@ def linear_response(
     direction: str = "forward",
 ) -> dict[str, Any]: ...
 def _raise_core_error(kind: str) -> None: ...
+def _model_cache_len() -> int: ...

@@ -57,6 +57,20 @@ pub enum Error {
         /// Allowed range.
         allowed: String,
     },
+    /// A named option took a value outside its set of choices (a string option, or a
+    /// combination of keywords).
+    #[error("parameter `{name}` = {value:?} is invalid: allowed {allowed}")]
+    InvalidChoice {
+        /// Parameter name as in the public API.
+        name: String,
+        /// The value given, as text.
+        value: String,
+        /// The choices allowed.
+        allowed: String,
+    },
+    /// The call was interrupted (Ctrl-C) at a safe point; see [`crate::interrupt`].
+    #[error("interrupted")]
+    Interrupted,
     /// An iteration did not converge.
     #[error("{what} did not converge after {iterations} iterations (residual {residual:e})")]
     NoConvergence {
@@ -76,8 +90,43 @@ impl Error {
             Error::InvalidParameter { name, .. }
             | Error::LiftOff { name, .. }
             | Error::BottomOut { name, .. }
-            | Error::WindowEdge { name, .. } => Some(name),
-            Error::NoConvergence { .. } => None,
+            | Error::WindowEdge { name, .. }
+            | Error::InvalidChoice { name, .. } => Some(name),
+            Error::NoConvergence { .. } | Error::Interrupted => None,
+        }
+    }
+
+    /// The variant's name (as listed in [`Error::KINDS`]): kept with a failed
+    /// Monte-Carlo sample so that the reason stays structured.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Error::InvalidParameter { .. } => "InvalidParameter",
+            Error::LiftOff { .. } => "LiftOff",
+            Error::BottomOut { .. } => "BottomOut",
+            Error::WindowEdge { .. } => "WindowEdge",
+            Error::InvalidChoice { .. } => "InvalidChoice",
+            Error::Interrupted => "Interrupted",
+            Error::NoConvergence { .. } => "NoConvergence",
+        }
+    }
+
+    /// Every variant name, in declaration order.
+    pub const KINDS: [&'static str; 7] = [
+        "InvalidParameter",
+        "LiftOff",
+        "BottomOut",
+        "WindowEdge",
+        "InvalidChoice",
+        "Interrupted",
+        "NoConvergence",
+    ];
+
+    /// Shorthand for [`Error::InvalidChoice`].
+    pub fn choice(name: &str, value: impl Into<String>, allowed: impl Into<String>) -> Self {
+        Error::InvalidChoice {
+            name: name.to_string(),
+            value: value.into(),
+            allowed: allowed.into(),
         }
     }
 
@@ -93,6 +142,15 @@ impl Error {
 
 /// Result alias of the core.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// Check that a size-like input lies in `lo..=hi` (before anything is allocated).
+pub fn size_in(name: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
+    if (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value as f64, format!("{lo}..={hi}")))
+    }
+}
 
 /// Check that `value` is finite and strictly positive.
 pub fn positive(name: &str, value: f64) -> Result<()> {

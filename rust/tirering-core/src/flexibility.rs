@@ -8,12 +8,12 @@
 
 use nalgebra::{DMatrix, Matrix3};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, finite, size_in};
+use crate::limits::{MAX_N_MAX, MAX_NODE_SPACING, MIN_NODE_SPACING};
 use crate::modal::{fixed_frame_stiffness, normalisation};
 use crate::params::Tire;
 
-/// Smallest n_max accepted (SPEC §8).
-pub const MIN_N_MAX: usize = 8;
+pub use crate::limits::MIN_N_MAX;
 
 /// A uniform grid of spatial angles `phi_j = phi0 + j * dphi`, j = 0..len.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,12 +40,15 @@ impl Grid {
                 "0 < window <= pi/2 rad",
             ));
         }
-        if !(max_arc.is_finite() && max_arc > 0.0 && max_arc <= 5e-3) {
+        if !(max_arc.is_finite() && (MIN_NODE_SPACING..=MAX_NODE_SPACING).contains(&max_arc)) {
             return Err(Error::invalid(
                 "node_spacing",
                 max_arc,
-                "0 < node_spacing <= 0.005 m",
+                format!("{MIN_NODE_SPACING} <= node_spacing <= {MAX_NODE_SPACING} m"),
             ));
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::invalid("R", radius, "finite and > 0"));
         }
         let intervals = (2.0 * half_width * radius / max_arc - 1e-9).ceil().max(2.0) as usize;
         Ok(Grid {
@@ -75,13 +78,7 @@ struct ModalFactors {
 }
 
 fn modal_factors(tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<ModalFactors> {
-    if n_max < MIN_N_MAX {
-        return Err(Error::invalid(
-            "n_max",
-            n_max as f64,
-            format!(">= {MIN_N_MAX}"),
-        ));
-    }
+    size_in("n_max", n_max, MIN_N_MAX, MAX_N_MAX)?;
     if n_min > n_max {
         return Err(Error::invalid(
             "n_min",
@@ -100,6 +97,7 @@ fn modal_factors(tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<
         chi: Vec::with_capacity(count),
     };
     for n in n_min..=n_max {
+        crate::interrupt::check()?;
         let (k, c) = fixed_frame_stiffness(tire, n, omega);
         if k.is_nan() || k <= 0.0 {
             let name = if n == 0 { "k_v" } else { "k_u" };
@@ -162,6 +160,7 @@ pub fn modal_block(
     n_min: usize,
     n_max: usize,
 ) -> Result<Matrix3<f64>> {
+    finite("delta", delta)?;
     let f = modal_factors(tire, omega, n_min, n_max)?;
     Ok(block_from_factors(&f, tire.r, delta))
 }
@@ -190,12 +189,14 @@ impl Kernel {
     ) -> Result<Kernel> {
         let f = modal_factors(tire, omega, n_min, n_max)?;
         let len = grid.len;
-        let blocks = (0..2 * len - 1)
-            .map(|i| {
-                let d = i as f64 - (len as f64 - 1.0);
-                block_from_factors(&f, tire.r, d * grid.dphi)
-            })
-            .collect();
+        let mut blocks = Vec::with_capacity(2 * len - 1);
+        for i in 0..2 * len - 1 {
+            if i % 64 == 0 {
+                crate::interrupt::check()?;
+            }
+            let d = i as f64 - (len as f64 - 1.0);
+            blocks.push(block_from_factors(&f, tire.r, d * grid.dphi));
+        }
         Ok(Kernel {
             len,
             blocks,
@@ -219,6 +220,23 @@ impl Kernel {
     #[inline]
     pub fn block(&self, j: usize, k: usize) -> &Matrix3<f64> {
         &self.blocks[j + self.len - 1 - k]
+    }
+
+    /// Check that the dense matrix of `grid` stays within
+    /// [`crate::limits::MAX_DENSE_NODES`] nodes, before it is built.
+    pub fn check_dense(grid: &Grid, node_spacing: f64) -> Result<()> {
+        let most = crate::limits::MAX_DENSE_NODES;
+        if grid.len > most {
+            return Err(Error::invalid(
+                "node_spacing",
+                node_spacing,
+                format!(
+                    "a spacing that gives at most {most} nodes in the window for a dense matrix ({} here)",
+                    grid.len
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The full `3N x 3N` matrix T, node-major (`[u_0, v_0, beta_0, u_1, ...]`).

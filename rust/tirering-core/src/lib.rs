@@ -9,6 +9,8 @@
 pub mod contact;
 pub mod error;
 pub mod flexibility;
+pub mod interrupt;
+pub mod limits;
 pub mod linalg;
 pub mod linear;
 pub mod machine;

@@ -86,9 +86,7 @@ impl LinearModel {
     /// three adjoint right-hand sides), summed with each order's pattern
     /// `cos(k phi_j)`, `sin(k phi_j)` (order 0: the uniform change, for the mean).
     pub fn new(setup: &Setup, n_orders: usize) -> Result<LinearModel> {
-        if n_orders == 0 {
-            return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
-        }
+        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_HARMONICS)?;
         let tire = setup.tire;
         let grid = setup.prepared.grid;
         let road = crate::contact::Road::at_belt(

@@ -112,6 +112,31 @@ pub fn wave_frequencies(tire: &Tire, n: usize, omega: f64) -> Result<WaveFrequen
     })
 }
 
+/// Check the arguments of a listing over n = 0..=n_max (SPEC §8: n_max 0..2000,
+/// omega finite and >= 0) before anything is allocated.
+fn check_listing(tire: &Tire, n_max: usize, omega: f64) -> Result<()> {
+    tire.validate()?;
+    crate::error::size_in("n_max", n_max, 0, crate::limits::MAX_N_LISTING)?;
+    if !(omega.is_finite() && omega >= 0.0) {
+        return Err(Error::invalid("omega", omega, "finite and >= 0 rad/s"));
+    }
+    Ok(())
+}
+
+/// [`coefficients`] for n = 0..=n_max.
+pub fn coefficient_table(tire: &Tire, n_max: usize, omega: f64) -> Result<Vec<ModalCoefficients>> {
+    check_listing(tire, n_max, omega)?;
+    Ok((0..=n_max).map(|n| coefficients(tire, n, omega)).collect())
+}
+
+/// [`wave_frequencies`] for n = 0..=n_max.
+pub fn wave_table(tire: &Tire, n_max: usize, omega: f64) -> Result<Vec<WaveFrequencies>> {
+    check_listing(tire, n_max, omega)?;
+    (0..=n_max)
+        .map(|n| wave_frequencies(tire, n, omega))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

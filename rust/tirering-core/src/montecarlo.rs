@@ -174,6 +174,7 @@ pub struct Study {
 impl Study {
     /// Validate every distribution and order against the available `n_orders`.
     pub fn validate(&self, n_orders: usize) -> Result<()> {
+        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_HARMONICS)?;
         self.unbalance_mass.validate("unbalance.mass")?;
         self.unbalance_angle.validate("unbalance.angle")?;
         self.mounting_angle.validate("mounting_angle")?;
@@ -293,7 +294,7 @@ pub struct SampleResult {
     /// Drawn input values ([`Study::input_names`]).
     pub inputs: Vec<f64>,
     /// Per speed.
-    pub outputs: Vec<std::result::Result<SampleOutput, String>>,
+    pub outputs: Vec<Result<SampleOutput>>,
 }
 
 impl SampleOutput {
@@ -312,23 +313,56 @@ impl SampleOutput {
     }
 }
 
-fn output(m: &LinearModel, nu: &NonUniformity) -> std::result::Result<SampleOutput, String> {
+fn output(m: &LinearModel, nu: &NonUniformity) -> Result<SampleOutput> {
     m.response(nu)
-        .map_err(|e| e.to_string())
         .map(|r| SampleOutput::new(&r.fz.1, &r.fx.1, r.peak_to_peak))
+}
+
+/// Check the sizes of one batch (SPEC §8) before anything is allocated: samples
+/// `start..stop` (at most [`crate::limits::MAX_BATCH_SAMPLES`]), 1 to
+/// [`crate::limits::MAX_SPEEDS`] speeds, each finite and > 0 m/s, and a thread count
+/// (when given) of 1 to [`crate::limits::MAX_THREADS`].
+pub fn check_batch(start: u64, stop: u64, speeds: &[f64], threads: Option<usize>) -> Result<()> {
+    use crate::limits::{MAX_BATCH_SAMPLES, MAX_SPEEDS, MAX_THREADS};
+    if stop < start || stop - start > MAX_BATCH_SAMPLES {
+        return Err(Error::invalid(
+            "stop",
+            stop as f64,
+            format!("start = {start} <= stop <= start + {MAX_BATCH_SAMPLES}"),
+        ));
+    }
+    crate::error::size_in("speeds", speeds.len(), 1, MAX_SPEEDS)?;
+    for &v in speeds {
+        crate::error::positive("speeds", v)?;
+    }
+    if let Some(n) = threads {
+        crate::error::size_in("threads", n, 1, MAX_THREADS)?;
+    }
+    Ok(())
 }
 
 /// The one sample loop of every runner: draw sample i of `start..stop` from its own
 /// stream and evaluate it at every speed with `eval`, in parallel (rayon).
-fn map_samples<F>(study: &Study, seed: u64, start: u64, stop: u64, eval: F) -> Vec<SampleResult>
+fn map_samples<F>(
+    study: &Study,
+    seed: u64,
+    (start, stop): (u64, u64),
+    speeds: usize,
+    eval: F,
+) -> Vec<SampleResult>
 where
-    F: Fn(&NonUniformity, &[f64]) -> Vec<std::result::Result<SampleOutput, String>> + Sync,
+    F: Fn(&NonUniformity, &[f64]) -> Vec<Result<SampleOutput>> + Sync,
 {
     (start..stop)
         .into_par_iter()
         .map(|index| {
             let (nu, inputs) = study.draw(seed, index);
-            let outputs = eval(&nu, &inputs);
+            // Ctrl-C: the samples not yet evaluated fail as interrupted (the binding
+            // then raises KeyboardInterrupt for the whole batch).
+            let outputs = match crate::interrupt::check() {
+                Ok(()) => eval(&nu, &inputs),
+                Err(e) => vec![Err(e); speeds],
+            };
             SampleResult {
                 index,
                 inputs,
@@ -350,7 +384,7 @@ pub fn run_batch<M>(
 where
     M: std::ops::Deref<Target = LinearModel> + Sync,
 {
-    map_samples(study, seed, start, stop, |nu, _| {
+    map_samples(study, seed, (start, stop), models.len(), |nu, _| {
         models.iter().map(|m| output(m, nu)).collect()
     })
 }
@@ -365,15 +399,13 @@ pub fn run_batch_time(
     start: u64,
     stop: u64,
 ) -> Vec<SampleResult> {
-    map_samples(study, seed, start, stop, |nu, _| {
+    map_samples(study, seed, (start, stop), setups.len(), |nu, _| {
         setups
             .iter()
             .map(|s| {
-                crate::rolling::simulate(s, nu, opts)
-                    .map_err(|e| e.to_string())
-                    .map(|r| {
-                        SampleOutput::new(&r.fz_harmonics.1, &r.fx_harmonics.1, r.peak_to_peak)
-                    })
+                crate::rolling::simulate(s, nu, opts).map(|r| {
+                    SampleOutput::new(&r.fz_harmonics.1, &r.fx_harmonics.1, r.peak_to_peak)
+                })
             })
             .collect()
     })
@@ -394,14 +426,22 @@ pub fn run_batch_scatter(
     start: u64,
     stop: u64,
 ) -> Vec<SampleResult> {
-    map_samples(study, seed, start, stop, |nu, inputs| {
+    map_samples(study, seed, (start, stop), speeds.len(), |nu, inputs| {
         let k = inputs.len() - study.tire_scatter.len();
         let mut tire = *base;
         let mut bad = None;
         for ((name, _), f) in study.tire_scatter.iter().zip(&inputs[k..]) {
-            let v = base.get(name).unwrap_or(f64::NAN) * (1.0 + f);
-            if let Err(e) = tire.set(name, v) {
-                bad = Some(e.to_string());
+            // Study::validate accepted only Tire field names.
+            let set = match base.get(name) {
+                Some(v) => tire.set(name, v * (1.0 + f)),
+                None => Err(Error::invalid(
+                    &format!("tire_scatter.{name}"),
+                    0.0,
+                    "the name of a Tire field",
+                )),
+            };
+            if let Err(e) = set.and_then(|_| tire.validate()) {
+                bad.get_or_insert(e);
             }
         }
         speeds
@@ -410,9 +450,8 @@ pub fn run_batch_scatter(
                 if let Some(e) = &bad {
                     return Err(e.clone());
                 }
-                let model = crate::rolling::Setup::new(&tire, load, v, opts)
-                    .and_then(|s| LinearModel::new(&s, n_orders))
-                    .map_err(|e| e.to_string())?;
+                let model = crate::setup::Setup::new(&tire, load, v, opts)
+                    .and_then(|s| LinearModel::new(&s, n_orders))?;
                 output(&model, nu)
             })
             .collect()
@@ -429,16 +468,22 @@ pub fn run_batch_scatter_first_order(
     start: u64,
     stop: u64,
 ) -> Vec<SampleResult> {
-    map_samples(study, seed, start, stop, |nu, inputs| {
-        let k = inputs.len() - study.tire_scatter.len();
-        expansions
-            .iter()
-            .map(|e| {
-                let model = e.model(&inputs[k..]).map_err(|e| e.to_string())?;
-                output(&model, nu)
-            })
-            .collect()
-    })
+    map_samples(
+        study,
+        seed,
+        (start, stop),
+        expansions.len(),
+        |nu, inputs| {
+            let k = inputs.len() - study.tire_scatter.len();
+            expansions
+                .iter()
+                .map(|e| {
+                    let model = e.model(&inputs[k..])?;
+                    output(&model, nu)
+                })
+                .collect()
+        },
+    )
 }
 
 #[cfg(test)]

@@ -50,6 +50,7 @@ impl Fourier {
                 "at least 3 samples over one revolution",
             ));
         }
+        crate::error::size_in("values", m, 3, crate::limits::MAX_TRACE_SAMPLES)?;
         for &v in values {
             finite("values", v)?;
         }

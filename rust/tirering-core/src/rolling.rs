@@ -13,7 +13,8 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::contact::{BandSolver, ContactOptions, ContactProblem, Road, Tread};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, size_in};
+use crate::limits::{MAX_HARMONICS, MAX_REVOLUTIONS, MAX_STEPS, MIN_DT};
 use crate::nonuniformity::{Fourier, NonUniformity};
 use crate::rigid_ring::{Newmark, RigidRing, RingState};
 pub use crate::setup::Setup;
@@ -68,11 +69,20 @@ impl Default for RollingOptions {
 }
 
 impl RollingOptions {
-    fn validate(&self) -> Result<()> {
+    /// Validate the options that do not depend on the setup (the stability bound on
+    /// `dt` is checked by [`simulate`]).
+    pub fn validate(&self) -> Result<()> {
         self.contact.validate()?;
-        if self.analyse_revolutions == 0 {
-            return Err(Error::invalid("revolutions", 0.0, ">= 1"));
+        if let Some(dt) = self.dt
+            && !(dt.is_finite() && dt >= MIN_DT)
+        {
+            return Err(Error::invalid(
+                "dt",
+                dt,
+                format!("finite and >= {MIN_DT:e} s"),
+            ));
         }
+        size_in("revolutions", self.analyse_revolutions, 1, MAX_REVOLUTIONS)?;
         if !(self.steady_tol.is_finite() && self.steady_tol > 0.0 && self.steady_tol < 1.0) {
             return Err(Error::invalid(
                 "steady_tol",
@@ -80,16 +90,8 @@ impl RollingOptions {
                 "0 < steady_tol < 1",
             ));
         }
-        if self.max_revolutions < 3 {
-            return Err(Error::invalid(
-                "max_revolutions",
-                self.max_revolutions as f64,
-                ">= 3",
-            ));
-        }
-        if self.n_harmonics == 0 {
-            return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
-        }
+        size_in("max_revolutions", self.max_revolutions, 3, MAX_REVOLUTIONS)?;
+        size_in("n_harmonics", self.n_harmonics, 1, MAX_HARMONICS)?;
         Ok(())
     }
 }
@@ -185,6 +187,39 @@ fn periodic_start(setup: &Setup, nu: &NonUniformity) -> Result<(Vector3<f64>, Ve
     Ok((q, v))
 }
 
+/// The error of a run whose tread really lifts off the road: it names what the user
+/// set — the largest non-uniformity (run-out, rim run-out, unbalance) — with its
+/// value and the load, rather than a made-up load.
+fn lift_off_cause(setup: &Setup, nu: &NonUniformity) -> Error {
+    let peak = |f: &Fourier| -> f64 {
+        (1..f.cos.len())
+            .map(|k| f.cos[k].hypot(f.sin.get(k).copied().unwrap_or(0.0)))
+            .sum()
+    };
+    let allowed = |what: &str| {
+        format!(
+            "{what} that keeps the tread on the road at load {} N (the tread lifted off during the run)",
+            setup.load
+        )
+    };
+    let (tread, rim) = (peak(&nu.runout), peak(&nu.rim_runout));
+    let unbalance = nu.unbalance.map_or(0.0, |u| u.mass);
+    let (name, value, what) = if tread >= rim && tread > 0.0 {
+        ("runout", tread, "a smaller run-out")
+    } else if rim > 0.0 {
+        ("rim_runout", rim, "a smaller rim run-out")
+    } else if unbalance > 0.0 {
+        ("unbalance_mass", unbalance, "a smaller unbalance")
+    } else {
+        ("load", setup.load, "a load")
+    };
+    Error::LiftOff {
+        name: name.into(),
+        value,
+        allowed: allowed(what),
+    }
+}
+
 /// Simulate the rolling tire with the given non-uniformities until the spindle-force
 /// harmonics are steady, then analyse `analyse_revolutions` whole revolutions.
 pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Result<Simulation> {
@@ -217,12 +252,12 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let t_rev = 2.0 * PI / omega.abs();
     let dt_req = match opts.dt {
         Some(dt) => {
-            if !(dt.is_finite() && dt > 0.0 && dt <= dt_max) {
+            if !(dt.is_finite() && dt >= MIN_DT && dt <= dt_max) {
                 return Err(Error::invalid(
                     "dt",
                     dt,
                     format!(
-                        "0 < dt <= {dt_max:.4e} s (a tenth of the period of the highest coupled belt mode, {:.1} Hz)",
+                        "{MIN_DT:e} s <= dt <= {dt_max:.4e} s (a tenth of the period of the highest coupled belt mode, {:.1} Hz)",
                         w_max / (2.0 * PI)
                     ),
                 ));
@@ -231,7 +266,21 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         }
         None => 1e-4_f64.min(t_rev / 360.0).min(dt_max),
     };
-    let per_rev = (t_rev / dt_req - 1e-9).ceil() as usize;
+    let per_rev_f = (t_rev / dt_req - 1e-9).ceil();
+    // At least three revolutions to see a steady state, plus those analysed, must fit
+    // in the step budget; checked before the histories grow.
+    let least = (3 + opts.analyse_revolutions) as f64;
+    if per_rev_f * least > MAX_STEPS as f64 {
+        return Err(Error::invalid(
+            "dt",
+            dt_req,
+            format!(
+                "a step giving at most {MAX_STEPS} steps per call: >= {:.3e} s for {least} revolutions at this speed",
+                t_rev * least / MAX_STEPS as f64
+            ),
+        ));
+    }
+    let per_rev = per_rev_f as usize;
     let dt = t_rev / per_rev as f64;
     let nm = Newmark::new(ring, jac, dt)?;
 
@@ -291,13 +340,41 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     } else {
         (setup.q0, Vector3::zeros())
     };
+    // The band solver starts from the static state of the uniform tire, with the
+    // forces that state was solved for, on its road (so that `u = T q` holds at the
+    // start, whichever belt start state is used); the first step then solves the
+    // contact for the start belt state under the run-out and stiffness at t = 0.
+    // (Evaluating the start forces under the non-uniform tread instead made them
+    // inconsistent with `u`: 0.5 mm of run-out at the contact centre added the
+    // tread's own stiffness times 0.5 mm, and `u = T q` lifted the ring off the road.)
+    let mut band = if opts.with_contact {
+        let uniform = ContactProblem {
+            kernel: &setup.prepared.kernel,
+            grid: &grid,
+            tread: &setup.prepared.tread,
+            radius: tire.r,
+            machine: setup.prepared.machine,
+        };
+        Some(BandSolver::new(
+            &uniform,
+            &road_for(&setup.q0),
+            &setup.state,
+        )?)
+    } else {
+        None
+    };
     update_tread(&mut tread, 0.0, q0[2]);
-    let mut band = None;
+    let lift_off = |e: Error| -> Error {
+        match e {
+            Error::LiftOff { .. } => lift_off_cause(setup, nu),
+            other => other,
+        }
+    };
     let contact =
         |tread: &Tread, q: &Vector3<f64>, band: &mut Option<BandSolver>| -> Result<Vector3<f64>> {
-            if !opts.with_contact {
+            let Some(band) = band.as_mut() else {
                 return Ok(Vector3::zeros());
-            }
+            };
             let problem = ContactProblem {
                 kernel: &setup.prepared.kernel,
                 grid: &grid,
@@ -305,13 +382,8 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
                 radius: tire.r,
                 machine: setup.prepared.machine,
             };
-            let road = road_for(q);
-            if band.is_none() {
-                *band = Some(BandSolver::new(&problem, &road, &setup.state)?);
-            }
-            band.as_mut()
-                .expect("set above")
-                .solve(&problem, &road, tol, max_it)
+            band.solve(&problem, &road_for(q), tol, max_it)
+                .map_err(lift_off)
         };
     let clock = std::time::Instant::now();
     let f0 = contact(&tread, &q0, &mut band)? + f_unbalance(0.0, q0[2]);
@@ -338,7 +410,17 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let mut rev = 0;
     let mut step = 0usize;
     while rev < opts.max_revolutions {
+        if step + per_rev > MAX_STEPS {
+            return Err(Error::invalid(
+                "max_revolutions",
+                opts.max_revolutions as f64,
+                format!(
+                    "at most {MAX_STEPS} time steps per call ({per_rev} per revolution): not steady after {rev} revolutions"
+                ),
+            ));
+        }
         for _ in 0..per_rev {
+            crate::interrupt::check()?;
             step += 1;
             let t = step as f64 * dt;
             update_tread(&mut tread, t, st.q[2]);

@@ -182,6 +182,7 @@ impl Setup {
         let mut prepared = Prepared::new(tire, omega, 2, opts)?;
         let mut state = ContactState::undeformed(prepared.grid.len);
         let mut slip = (0.0, 0.0);
+        let mut change = f64::INFINITY;
         for _ in 0..30 {
             let sol = Self::static_slip(tire, &prepared, load, opts, &mut state, &mut slip)?;
             let new_omega = speed / sol.effective_radius;
@@ -207,13 +208,14 @@ impl Setup {
                 setup.jacobian = setup.contact_jacobian()?;
                 return Ok(setup);
             }
+            change = (new_omega - omega).abs();
             omega = new_omega;
             prepared.set_speed(tire, omega, 2, opts.n_max)?;
         }
         Err(Error::NoConvergence {
-            what: "speed fixed point omega = V / R_e of the coupled static state".into(),
+            what: "speed fixed point omega = V / R_e of the coupled static state (rad/s)".into(),
             iterations: 30,
-            residual: f64::NAN,
+            residual: change,
         })
     }
 

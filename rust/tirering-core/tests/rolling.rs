@@ -57,3 +57,49 @@ fn quasi_static_runout_force_is_tangent_stiffness_times_amplitude() {
     );
     assert_relative_eq!(r.fz_harmonics.0, 4000.0, max_relative = 1e-4);
 }
+
+/// Defect #1 of issue 7: 0.3 mm and more of run-out with its high point near the
+/// contact centre at the start made the first step "lift off". Time stepping must
+/// carry 1 mm of tread or rim run-out from every start angle and agree with the
+/// linear (fast) solver there.
+#[test]
+fn one_millimetre_of_runout_rolls_from_every_start_angle_like_the_fast_solver() {
+    use tirering_core::linear::LinearModel;
+    use tirering_core::rolling::simulate_cases;
+    let t = Tire::paper_205_55r16();
+    let s = Setup::new(&t, 4000.0, 60.0 / 3.6, &ContactOptions::default()).unwrap();
+    let model = LinearModel::new(&s, 10).unwrap();
+    let mut cases = Vec::new();
+    for deg in [0.0_f64, 10.0, 30.0, 90.0, 180.0, 270.0, 330.0] {
+        let f = Fourier::harmonic(1, 1e-3, deg.to_radians());
+        cases.push(NonUniformity {
+            runout: f,
+            ..NonUniformity::uniform()
+        });
+    }
+    for deg in [0.0_f64, 330.0] {
+        let f = Fourier::harmonic(1, 1e-3, deg.to_radians());
+        cases.push(NonUniformity {
+            rim_runout: f,
+            ..NonUniformity::uniform()
+        });
+    }
+    let runs = simulate_cases(&s, &cases, &RollingOptions::default());
+    for (nu, run) in cases.iter().zip(runs) {
+        let r = run.unwrap_or_else(|e| panic!("{nu:?}: {e}"));
+        let fast = model.response(nu).unwrap();
+        let (h, l) = (&r.fz_harmonics.1[0], &fast.fz.1[0]);
+        // the tangent stiffness (~2.9e5 N/m) times 1 mm
+        assert!(
+            l.amplitude > 250.0 && l.amplitude < 330.0,
+            "{}",
+            l.amplitude
+        );
+        assert_relative_eq!(h.amplitude, l.amplitude, max_relative = 0.01);
+        let dphase = (h.phase - l.phase + std::f64::consts::PI)
+            .rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        assert!(dphase.abs() < 0.01, "phase {} vs {}", h.phase, l.phase);
+        assert_relative_eq!(r.fz_harmonics.0, 4000.0, max_relative = 1e-3);
+    }
+}

@@ -4,13 +4,12 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, machine};
-use crate::error::{IntoPyResult, ParameterError};
+use crate::convert::{Out, detached, machine};
+use crate::error::{IntoPyResult, to_pyerr};
 use crate::tire::tire_from_py;
 use nalgebra::Vector3;
-use tirering_core::contact::{
-    self, ContactOptions, Control, Method, Road, RollingRadius, Speed, TipShift,
-};
+use tirering_core::Error;
+use tirering_core::contact::{self, ContactOptions, Control, Method, Road, RollingRadius, Speed};
 use tirering_core::machine::Machine;
 
 /// Solve the flat-road contact of the standalone ring (rim fixed, modes n >= 0).
@@ -45,10 +44,16 @@ pub fn solve_contact<'py>(
     let control = match (load, loaded_radius) {
         (Some(l), None) => Control::Load(l),
         (None, Some(r)) => Control::LoadedRadius(r),
-        _ => {
-            return Err(ParameterError::new_err(
-                "give exactly one of `load` (N) and `loaded_radius` (m)",
-            ));
+        (l, r) => {
+            return Err(to_pyerr(Error::choice(
+                "load",
+                if l.is_some() && r.is_some() {
+                    "both `load` and `loaded_radius`"
+                } else {
+                    "neither `load` nor `loaded_radius`"
+                },
+                "exactly one of `load` (N) and `loaded_radius` (m)",
+            )));
         }
     };
     let speed = match (omega, speed) {
@@ -56,9 +61,11 @@ pub fn solve_contact<'py>(
         (None, Some(v)) => Speed::Linear(v),
         (None, None) => Speed::Omega(0.0),
         _ => {
-            return Err(ParameterError::new_err(
-                "give at most one of `omega` (rad/s) and `speed` (m/s)",
-            ));
+            return Err(to_pyerr(Error::choice(
+                "speed",
+                "both `omega` and `speed`",
+                "at most one of `omega` (rad/s) and `speed` (m/s)",
+            )));
         }
     };
     let rolling = effective_radius.map_or(RollingRadius::Solve, RollingRadius::Given);
@@ -66,8 +73,10 @@ pub fn solve_contact<'py>(
         "newton" => Method::Newton,
         "substitution" => Method::Substitution,
         other => {
-            return Err(ParameterError::new_err(format!(
-                "parameter `method` = {other:?} is invalid: allowed 'newton' or 'substitution'"
+            return Err(to_pyerr(Error::choice(
+                "method",
+                other,
+                "'newton' or 'substitution'",
             )));
         }
     };
@@ -81,9 +90,9 @@ pub fn solve_contact<'py>(
         method,
         machine: machine(drum_radius, direction)?,
     };
-    let s = py
-        .detach(|| contact::solve_contact(&t, control, rolling, speed, &opts))
-        .py()?;
+    let s = detached(py, || {
+        contact::solve_contact(&t, control, rolling, speed, &opts)
+    })?;
     let out = Out::new(py);
     out.array("phi", s.phi)?
         .array("u_b", s.u_b)?
@@ -149,9 +158,10 @@ pub fn tread_kinematics<'py>(
             Some(a) => {
                 let v = a.as_slice()?.to_vec();
                 if v.len() != n {
-                    return Err(ParameterError::new_err(format!(
-                        "parameter `{name}` has {} values: allowed one per angle ({n})",
-                        v.len()
+                    return Err(to_pyerr(Error::invalid(
+                        name,
+                        v.len() as f64,
+                        format!("one value per angle ({n} values)"),
                     )));
                 }
                 Ok(v)

@@ -133,3 +133,59 @@ pub fn contact_options(
         machine: machine(drum_radius, direction)?,
     })
 }
+
+/// Run a long core call with the GIL released, answering Ctrl-C: the work runs on a
+/// scoped thread while this (calling) thread waits in slices of 50 ms and, between
+/// them, asks Python for pending signals (`Python::check_signals`). On a
+/// KeyboardInterrupt the core is told to stop at its next safe point
+/// ([`tirering_core::interrupt`]); once it has returned, the KeyboardInterrupt is
+/// raised. Core errors go through the one error map.
+pub fn detached<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce() -> tirering_core::Result<T> + Send,
+{
+    use std::sync::mpsc;
+    use std::time::Duration;
+    std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel();
+        let rx = std::sync::Mutex::new(rx);
+        scope.spawn(move || {
+            // The receiver outlives the scope's threads; a failed send cannot happen.
+            let _ = tx.send(work());
+        });
+        let mut interrupt: Option<PyErr> = None;
+        loop {
+            let got = py.detach(|| {
+                let rx = rx.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                rx.recv_timeout(Duration::from_millis(50))
+            });
+            match got {
+                Ok(result) => {
+                    if let Some(err) = interrupt {
+                        tirering_core::interrupt::clear();
+                        return Err(err);
+                    }
+                    return result.map_err(crate::error::to_pyerr);
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupt.is_none()
+                        && let Err(err) = py.check_signals()
+                    {
+                        tirering_core::interrupt::request();
+                        interrupt = Some(err);
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    // The worker panicked (a bug): report it rather than abort.
+                    tirering_core::interrupt::clear();
+                    return Err(interrupt.unwrap_or_else(|| {
+                        pyo3::exceptions::PyRuntimeError::new_err(
+                            "internal error in the tirering core (please report)",
+                        )
+                    }));
+                }
+            }
+        }
+    })
+}

@@ -6,13 +6,15 @@
 //! | `LiftOff`                     | `tirering.ParameterError`    |
 //! | `BottomOut`                   | `tirering.ParameterError`    |
 //! | `WindowEdge`                  | `tirering.ParameterError`    |
+//! | `InvalidChoice`               | `tirering.ParameterError`    |
+//! | `Interrupted`                 | `KeyboardInterrupt`          |
 //! | `NoConvergence`               | `tirering.ConvergenceError`  |
 //!
 //! `ParameterError` (a `ValueError`) carries `.parameter`, `.value`, `.allowed` and
 //! `.reason`; `ConvergenceError` (a `RuntimeError`) carries `.iterations` and `.residual`.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use tirering_core::Error;
 
@@ -29,11 +31,11 @@ create_exception!(
     "An iteration did not converge; `.iterations` and `.residual` say how far it got."
 );
 
-fn parameter_error(
-    py: Python<'_>,
+fn parameter_error<'py, V: IntoPyObject<'py>>(
+    py: Python<'py>,
     e: &Error,
     name: &str,
-    value: f64,
+    value: V,
     allowed: &str,
     reason: &str,
 ) -> PyErr {
@@ -71,6 +73,12 @@ pub fn to_pyerr(e: Error) -> PyErr {
             value,
             allowed,
         } => parameter_error(py, &e, name, *value, allowed, "window_edge"),
+        Error::InvalidChoice {
+            name,
+            value,
+            allowed,
+        } => parameter_error(py, &e, name, value.as_str(), allowed, "invalid"),
+        Error::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
         Error::NoConvergence {
             iterations,
             residual,
@@ -97,14 +105,8 @@ impl<T> IntoPyResult<T> for Result<T, Error> {
     }
 }
 
-/// Names of the core error variants, in the order of the table above.
-pub const VARIANTS: [&str; 5] = [
-    "InvalidParameter",
-    "LiftOff",
-    "BottomOut",
-    "WindowEdge",
-    "NoConvergence",
-];
+/// Names of the core error variants.
+pub const VARIANTS: [&str; 7] = Error::KINDS;
 
 /// Raise the Python exception that the named core error variant maps to (for tests
 /// of the error mapping).
@@ -112,8 +114,10 @@ pub const VARIANTS: [&str; 5] = [
 pub fn _raise_core_error(kind: &str) -> PyResult<()> {
     match sample(kind) {
         Some(e) => Err(to_pyerr(e)),
-        None => Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "unknown core error variant {kind:?}"
+        None => Err(to_pyerr(Error::choice(
+            "kind",
+            kind,
+            format!("one of {:?}", Error::KINDS),
         ))),
     }
 }
@@ -154,6 +158,8 @@ pub fn sample(kind: &str) -> Option<Error> {
                 allowed,
             }
         }
+        "InvalidChoice" => Error::choice("method", "bisection", "'newton' or 'substitution'"),
+        "Interrupted" => Error::Interrupted,
         "NoConvergence" => Error::NoConvergence {
             what: "test".into(),
             iterations: 7,

@@ -44,5 +44,7 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(montecarlo::montecarlo_batch, m)?)?;
     m.add_function(wrap_pyfunction!(linear::linear_response, m)?)?;
     m.add_function(wrap_pyfunction!(error::_raise_core_error, m)?)?;
+    m.add_function(wrap_pyfunction!(linear::_model_cache_len, m)?)?;
+    m.add("MODEL_CACHE_SIZE", linear::MODEL_CACHE_SIZE)?;
     Ok(())
 }

@@ -1,14 +1,12 @@
 //! Fast-solver bindings: the per-process cache of linear models and the linear
 //! (frequency-domain) response of one case.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, contact_options};
-use crate::error::IntoPyResult;
+use crate::convert::{Out, contact_options, detached};
 use crate::rolling::case_from_dict;
 use crate::tire::tire_from_py;
 use tirering_core::Tire;
@@ -18,12 +16,45 @@ use tirering_core::rolling::Setup;
 
 type ModelKey = (Vec<u64>, u64, u64, usize, [u64; 7]);
 
-/// Linear models per (tire, load, speed, harmonics, options), kept for the life of the
-/// process so that every batch of a study (and every Dask task on a worker) builds them
-/// once.
-fn model_cache() -> &'static Mutex<HashMap<ModelKey, Arc<LinearModel>>> {
-    static CACHE: OnceLock<Mutex<HashMap<ModelKey, Arc<LinearModel>>>> = OnceLock::new();
-    CACHE.get_or_init(|| Mutex::new(HashMap::new()))
+/// The cache's entries, least recently used first.
+type Entries = Vec<(ModelKey, Arc<LinearModel>)>;
+
+/// Most linear models kept per process (each a few kB of sensitivities plus its
+/// setup's cost to rebuild, ~0.3-1 s): enough for a study's speeds times a handful
+/// of tires. The least recently used model is dropped first.
+pub const MODEL_CACHE_SIZE: usize = 64;
+
+/// Linear models per (tire, load, speed, harmonics, options), least recently used
+/// first, so that every batch of a study (and every Dask task on a worker) builds
+/// them once.
+fn model_cache() -> &'static Mutex<Entries> {
+    static CACHE: OnceLock<Mutex<Entries>> = OnceLock::new();
+    CACHE.get_or_init(|| Mutex::new(Vec::new()))
+}
+
+/// Look `key` up and mark it most recently used.
+fn cache_get(cache: &mut Entries, key: &ModelKey) -> Option<Arc<LinearModel>> {
+    let i = cache.iter().position(|(k, _)| k == key)?;
+    let entry = cache.remove(i);
+    let model = entry.1.clone();
+    cache.push(entry);
+    Some(model)
+}
+
+/// Insert as most recently used, dropping the least recently used beyond the size.
+fn cache_put(cache: &mut Entries, key: ModelKey, model: Arc<LinearModel>) {
+    cache.retain(|(k, _)| *k != key);
+    cache.push((key, model));
+    if cache.len() > MODEL_CACHE_SIZE {
+        let excess = cache.len() - MODEL_CACHE_SIZE;
+        cache.drain(..excess);
+    }
+}
+
+/// Number of models in the per-process cache (for the tests of its bound).
+#[pyfunction]
+pub fn _model_cache_len() -> usize {
+    model_cache().lock().map_or(0, |c| c.len())
 }
 
 /// The linear models at each speed, built (in parallel) where not cached.
@@ -46,14 +77,24 @@ pub fn linear_models(
         opts.machine.direction as u64,
     ];
     let key = |v: f64| (tire_bits.clone(), load.to_bits(), v.to_bits(), n, obits);
-    let missing: Vec<f64> = {
-        let cache = model_cache().lock().expect("model cache poisoned");
+    let lock = || {
+        model_cache()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    };
+    let mut found: Vec<Option<Arc<LinearModel>>> = {
+        let mut cache = lock();
         speeds
             .iter()
-            .copied()
-            .filter(|v| !cache.contains_key(&key(*v)))
+            .map(|v| cache_get(&mut cache, &key(*v)))
             .collect()
     };
+    let missing: Vec<f64> = speeds
+        .iter()
+        .zip(&found)
+        .filter(|(_, m)| m.is_none())
+        .map(|(v, _)| *v)
+        .collect();
     let built: Vec<(f64, tirering_core::Result<LinearModel>)> = missing
         .par_iter()
         .map(|&v| {
@@ -63,11 +104,17 @@ pub fn linear_models(
             )
         })
         .collect();
-    let mut cache = model_cache().lock().expect("model cache poisoned");
+    let mut cache = lock();
     for (v, m) in built {
-        cache.insert(key(v), Arc::new(m?));
+        let model = Arc::new(m?);
+        cache_put(&mut cache, key(v), model.clone());
+        for (slot, w) in found.iter_mut().zip(speeds) {
+            if slot.is_none() && w.to_bits() == v.to_bits() {
+                *slot = Some(model.clone());
+            }
+        }
     }
-    Ok(speeds.iter().map(|v| cache[&key(*v)].clone()).collect())
+    Ok(found.into_iter().flatten().collect())
 }
 
 /// Spindle-force harmonics of one case by the linearised frequency-domain model
@@ -106,20 +153,18 @@ pub fn linear_response<'py>(
         drum_radius,
         direction,
     )?;
-    let r = py
-        .detach(|| -> tirering_core::Result<_> {
-            t.validate()?;
-            if !(speed.is_finite() && speed > 0.0) {
-                return Err(tirering_core::Error::invalid(
-                    "speed",
-                    speed,
-                    "finite and > 0 m/s",
-                ));
-            }
-            let models = linear_models(&t, load, &[speed], n_harmonics, &opts)?;
-            models[0].response(&nu)
-        })
-        .py()?;
+    let r = detached(py, || -> tirering_core::Result<_> {
+        t.validate()?;
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(tirering_core::Error::invalid(
+                "speed",
+                speed,
+                "finite and > 0 m/s",
+            ));
+        }
+        let models = linear_models(&t, load, &[speed], n_harmonics, &opts)?;
+        models[0].response(&nu)
+    })?;
     let out = Out::new(py);
     for (name, (mean, h)) in [("fz", &r.fz), ("fx", &r.fx), ("my", &r.my)] {
         out.harmonics(name, *mean, h)?;

@@ -5,8 +5,8 @@ use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, matrix, matrix3};
-use crate::error::{IntoPyResult, to_pyerr};
+use crate::convert::{Out, detached, matrix, matrix3};
+use crate::error::IntoPyResult;
 use crate::tire::tire_from_py;
 use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
 use tirering_core::modal;
@@ -21,10 +21,7 @@ pub fn modal_coefficients<'py>(
     omega: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
-    t.validate().py()?;
-    let rows: Vec<_> = (0..=n_max)
-        .map(|n| modal::coefficients(&t, n, omega))
-        .collect();
+    let rows = modal::coefficient_table(&t, n_max, omega).py()?;
     let out = Out::new(py);
     out.array("n", (0..=n_max).map(|n| n as i64).collect())?
         .column("m", &rows, |c| c.m)?
@@ -45,18 +42,7 @@ pub fn wave_frequencies<'py>(
     omega: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
-    t.validate().py()?;
-    if !(omega.is_finite() && omega >= 0.0) {
-        return Err(to_pyerr(tirering_core::Error::invalid(
-            "omega",
-            omega,
-            "finite and >= 0 rad/s",
-        )));
-    }
-    let rows = (0..=n_max)
-        .map(|n| modal::wave_frequencies(&t, n, omega))
-        .collect::<Result<Vec<_>, _>>()
-        .py()?;
+    let rows = modal::wave_table(&t, n_max, omega).py()?;
     let out = Out::new(py);
     out.column("n", &rows, |w| w.n as i64)?
         .column("rot_fwd", &rows, |w| w.rot_fwd)?
@@ -79,7 +65,7 @@ pub fn modal_block<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let t = tire_from_py(tire)?;
     t.validate().py()?;
-    let b = core_modal_block(&t, omega, delta, n_min, n_max).py()?;
+    let b = detached(py, || core_modal_block(&t, omega, delta, n_min, n_max))?;
     matrix3(py, &b)
 }
 
@@ -100,14 +86,13 @@ pub fn flexibility_matrix<'py>(
     node_spacing: f64,
 ) -> PyResult<AnglesAndMatrix<'py>> {
     let t = tire_from_py(tire)?;
-    let (phi, dense) = py
-        .detach(|| -> tirering_core::Result<_> {
-            t.validate()?;
-            let grid = Grid::window(window, node_spacing, t.r)?;
-            let k = Kernel::build(&t, omega, &grid, n_min, n_max)?;
-            Ok((grid.angles(), k.to_dense()))
-        })
-        .py()?;
+    let (phi, dense) = detached(py, || -> tirering_core::Result<_> {
+        t.validate()?;
+        let grid = Grid::window(window, node_spacing, t.r)?;
+        Kernel::check_dense(&grid, node_spacing)?;
+        let k = Kernel::build(&t, omega, &grid, n_min, n_max)?;
+        Ok((grid.angles(), k.to_dense()))
+    })?;
     let n = dense.nrows();
     // nalgebra is column-major; build row vectors explicitly.
     let rows: Vec<Vec<f64>> = (0..n)

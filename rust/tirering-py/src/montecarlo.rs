@@ -4,10 +4,11 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Out, contact_options};
-use crate::error::{IntoPyResult, ParameterError};
+use crate::convert::{Out, contact_options, detached};
+use crate::error::{IntoPyResult, to_pyerr};
 use crate::linear::linear_models;
 use crate::tire::tire_from_py;
+use tirering_core::Error;
 use tirering_core::linear::Expansion;
 use tirering_core::montecarlo::{self, Dist, HarmonicSpec, Study};
 use tirering_core::rolling::{RollingOptions, Setup};
@@ -21,8 +22,10 @@ fn dist_from(obj: &Bound<'_, PyAny>) -> PyResult<Dist> {
         "rayleigh" => Dist::Rayleigh { scale: a },
         "lognormal" => Dist::LogNormal { mu: a, sigma: b },
         other => {
-            return Err(ParameterError::new_err(format!(
-                "unknown distribution {other:?}"
+            return Err(to_pyerr(Error::choice(
+                "distribution",
+                other,
+                "'constant', 'normal', 'uniform', 'rayleigh' or 'lognormal'",
             )));
         }
     })
@@ -82,7 +85,9 @@ fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
 /// Runs in a rayon pool of `threads` threads (default: all cores), GIL released.
 /// Returns a dict: index, inputs (n x m), input_names, and per speed s the arrays
 /// fz_pp[s], fx_pp[s] (n x K, harmonic peak-to-peak), fz_total_pp[s], fx_total_pp[s]
-/// (n) and error[s] (list of str or None).
+/// (n), error[s] (list of str or None) and, for the failed samples, the structured
+/// reason: error_kind[s] (core variant name) and error_parameter[s] (the parameter
+/// at fault, where there is one).
 #[pyfunction]
 #[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
     n_harmonics=10, method="linear", window=0.4, node_spacing=0.002, n_max=100,
@@ -116,21 +121,14 @@ pub fn montecarlo_batch<'py>(
         "first_order" => (false, true),
         "time" => (true, false),
         other => {
-            return Err(ParameterError::new_err(format!(
-                "parameter `method` = {other:?} is invalid: allowed 'linear', 'first_order' or 'time'"
+            return Err(to_pyerr(Error::choice(
+                "method",
+                other,
+                "'linear', 'first_order' or 'time'",
             )));
         }
     };
-    if stop < start {
-        return Err(ParameterError::new_err(format!(
-            "stop = {stop} must be >= start = {start}"
-        )));
-    }
-    if threads == Some(0) {
-        return Err(ParameterError::new_err(
-            "parameter `threads` = 0 is invalid: allowed >= 1",
-        ));
-    }
+    montecarlo::check_batch(start, stop, &speeds, threads).py()?;
     let opts = contact_options(
         window,
         node_spacing,
@@ -144,16 +142,11 @@ pub fn montecarlo_batch<'py>(
     let run = || -> tirering_core::Result<(Vec<String>, Vec<montecarlo::SampleResult>)> {
         t.validate()?;
         st.validate(n_harmonics)?;
-        for &v in &speeds {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(tirering_core::Error::invalid("speeds", v, "finite and > 0"));
-            }
-        }
         if time_stepping {
             if !st.tire_scatter.is_empty() {
-                return Err(tirering_core::Error::invalid(
+                return Err(Error::choice(
                     "method",
-                    0.0,
+                    "time",
                     "'linear' when tire parameters scatter",
                 ));
             }
@@ -202,18 +195,18 @@ pub fn montecarlo_batch<'py>(
             montecarlo::run_batch(&st, &models, seed, start, stop),
         ))
     };
-    let (names, results) = py
-        .detach(|| -> tirering_core::Result<_> {
-            match threads {
-                Some(n) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build()
-                    .map_err(|e| tirering_core::Error::invalid("threads", n as f64, e.to_string()))?
-                    .install(run),
-                None => run(),
-            }
-        })
-        .py()?;
+    let (names, results) = detached(py, || -> tirering_core::Result<_> {
+        let out = match threads {
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::invalid("threads", n as f64, e.to_string()))?
+                .install(run),
+            None => run(),
+        }?;
+        tirering_core::interrupt::check()?;
+        Ok(out)
+    })?;
     let n = results.len();
     let inputs: Vec<Vec<f64>> = results.iter().map(|r| r.inputs.clone()).collect();
     let out = Out::new(py);
@@ -227,6 +220,8 @@ pub fn montecarlo_batch<'py>(
         let mut fzt = vec![f64::NAN; n];
         let mut fxt = vec![f64::NAN; n];
         let mut err: Vec<Option<String>> = vec![None; n];
+        let mut kind: Vec<Option<&str>> = vec![None; n];
+        let mut parameter: Vec<Option<String>> = vec![None; n];
         for (i, r) in results.iter().enumerate() {
             match &r.outputs[s] {
                 Ok(o) => {
@@ -235,14 +230,20 @@ pub fn montecarlo_batch<'py>(
                     fzt[i] = o.fz_total_pp;
                     fxt[i] = o.fx_total_pp;
                 }
-                Err(e) => err[i] = Some(e.clone()),
+                Err(e) => {
+                    err[i] = Some(e.to_string());
+                    kind[i] = Some(e.kind());
+                    parameter[i] = e.parameter().map(str::to_string);
+                }
             }
         }
         out.matrix(&format!("fz_pp[{s}]"), &fz, k)?
             .matrix(&format!("fx_pp[{s}]"), &fx, k)?
             .array(&format!("fz_total_pp[{s}]"), fzt)?
             .array(&format!("fx_total_pp[{s}]"), fxt)?
-            .set(&format!("error[{s}]"), err)?;
+            .set(&format!("error[{s}]"), err)?
+            .set(&format!("error_kind[{s}]"), kind)?
+            .set(&format!("error_parameter[{s}]"), parameter)?;
     }
     Ok(out.into_dict())
 }

@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Out, contact_options, matrix3};
+use crate::convert::{Out, contact_options, detached, matrix3};
 use crate::error::{self, IntoPyResult};
 use crate::tire::tire_from_py;
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
@@ -159,13 +159,11 @@ pub fn rolling_setup<'py>(
         drum_radius,
         direction,
     )?;
-    let (setup, kt) = py
-        .detach(|| -> tirering_core::Result<_> {
-            let s = Setup::new(&t, load, speed, &opts)?;
-            let kt = s.tangent_vertical_stiffness()?;
-            Ok((s, kt))
-        })
-        .py()?;
+    let (setup, kt) = detached(py, || -> tirering_core::Result<_> {
+        let s = Setup::new(&t, load, speed, &opts)?;
+        let kt = s.tangent_vertical_stiffness()?;
+        Ok((s, kt))
+    })?;
     let out = setup_dict(py, &setup)?;
     out.set("tangent_vertical_stiffness", kt)?;
     let w = tirering_core::rigid_ring::RigidRing::new(&t, 0.0, setup.effective_radius)
@@ -236,13 +234,16 @@ pub fn simulate_cases<'py>(
             Start::Static
         },
     };
-    let (setup, results) = py
-        .detach(|| -> tirering_core::Result<_> {
-            let s = Setup::new(&t, load, speed, &opts.contact)?;
-            let r = rolling::simulate_cases(&s, &nus, &opts);
-            Ok((s, r))
-        })
-        .py()?;
+    let (setup, results) = detached(py, || -> tirering_core::Result<_> {
+        // options wrong for every case raise at once
+        opts.validate()?;
+        let s = Setup::new(&t, load, speed, &opts.contact)?;
+        let r = rolling::simulate_cases(&s, &nus, &opts);
+        if tirering_core::interrupt::requested() {
+            return Err(tirering_core::Error::Interrupted);
+        }
+        Ok((s, r))
+    })?;
     let list = PyList::empty(py);
     for r in results {
         match r {
@@ -252,6 +253,8 @@ pub fn simulate_cases<'py>(
                 let out = Out::new(py);
                 out.set("ok", false)?
                     .set("error", err.get_type(py).name()?)?
+                    .set("kind", e.kind())?
+                    .set("parameter", e.parameter())?
                     .set("message", e.to_string())?
                     .set("exception", err.value(py))?;
                 list.append(out.into_dict())?;

@@ -63,12 +63,12 @@ impl BandSolver {
             .active
             .iter()
             .position(|&a| a)
-            .ok_or_else(no_contact)?;
+            .ok_or_else(|| no_contact(road))?;
         let last = state
             .active
             .iter()
             .rposition(|&a| a)
-            .ok_or_else(no_contact)?;
+            .ok_or_else(|| no_contact(road))?;
         let mut b = BandSolver {
             lo: 0,
             hi: 0,
@@ -203,7 +203,7 @@ impl BandSolver {
         Some((self.lo + first, self.lo + last))
     }
 
-    fn refresh(&mut self) -> Result<()> {
+    fn refresh(&mut self, radius: f64) -> Result<()> {
         let nb = self.hi - self.lo + 1;
         let mut jm = DMatrix::<f64>::identity(3 * nb, 3 * nb);
         for i in 0..nb {
@@ -216,7 +216,7 @@ impl BandSolver {
         let inv = jm.try_inverse().ok_or_else(|| Error::NoConvergence {
             what: "rolling contact (singular Jacobian)".into(),
             iterations: self.iterations,
-            residual: f64::NAN,
+            residual: max_scaled(self.r.as_slice(), radius),
         })?;
         self.pj = MatF32::from_dmatrix(&inv);
         self.j_active = self.active.clone();
@@ -249,7 +249,7 @@ impl BandSolver {
         let mut prev_set: Option<Vec<bool>> = None;
         loop {
             let Some((gf, gl)) = self.evaluate(problem, road, frozen.as_ref()) else {
-                return Err(no_contact());
+                return Err(no_contact(road));
             };
             if gf == 0 || gl == n - 1 {
                 return Err(Error::WindowEdge {
@@ -305,7 +305,7 @@ impl BandSolver {
             }
             let m3 = 3 * (self.hi - self.lo + 1);
             if self.pj.is_empty() || self.active != self.j_active {
-                self.refresh()?;
+                self.refresh(problem.radius)?;
             }
             self.pj
                 .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
@@ -313,7 +313,7 @@ impl BandSolver {
                 .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
             let mut m = max_scaled(self.du.as_slice(), problem.radius);
             if it >= 2 && m > 0.3 * last_du {
-                self.refresh()?;
+                self.refresh(problem.radius)?;
                 self.pj
                     .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
                 self.t_fast
@@ -356,10 +356,10 @@ fn max_scaled(v: &[f64], radius: f64) -> f64 {
     m
 }
 
-fn no_contact() -> Error {
+fn no_contact(road: &Road) -> Error {
     Error::LiftOff {
-        name: "load".into(),
-        value: 0.0,
-        allowed: "a load that keeps the tread on the road during the run".into(),
+        name: "loaded_radius".into(),
+        value: road.distance,
+        allowed: "a road close enough to keep the tread in contact".into(),
     }
 }

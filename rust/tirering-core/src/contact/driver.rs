@@ -193,6 +193,7 @@ impl<'a> Driver<'a> {
             )
             .map_err(|f| match f {
                 SolveFailure::NoContact => EvalFailure::NoContact,
+                SolveFailure::Interrupted => EvalFailure::Fatal(Error::Interrupted),
                 SolveFailure::NoConvergence {
                     iterations,
                     residual,
@@ -518,6 +519,29 @@ fn name_failure(e: EvalFailure, name: &str, value: f64, free: f64) -> Error {
     }
 }
 
+/// The error of a load beyond what the tread carries: a ParameterError naming `load`
+/// with the largest load carried (`largest`, N) and what limits it.
+fn out_of_reach(failure: &EvalFailure, load: f64, largest: f64) -> Error {
+    let allowed = |cause: &str| {
+        format!("0 < load <= {largest:.1} N, the largest load carried before {cause}")
+    };
+    match failure {
+        EvalFailure::Edge => Error::WindowEdge {
+            name: "load".into(),
+            value: load,
+            allowed: allowed("the contact reaches the edge of the window (raise `window`)"),
+        },
+        EvalFailure::Fatal(Error::Interrupted) => Error::Interrupted,
+        EvalFailure::BottomOut | EvalFailure::NoContact | EvalFailure::Fatal(_) => {
+            Error::BottomOut {
+                name: "load".into(),
+                value: load,
+                allowed: allowed("the tread bottoms out"),
+            }
+        }
+    }
+}
+
 /// Find the loaded radius whose Fz equals `load`: secant on the deflection,
 /// safeguarded by a bracket. Evaluations that fail beyond the bracket (bottoming
 /// out, window edge, a contact iteration that does not settle) shrink its upper end.
@@ -537,7 +561,10 @@ fn load_control(
     let mut hi: Option<(f64, f64)> = None; // evaluated, above the load
     let mut bad: Option<f64> = None; // smallest deflection whose evaluation failed
     let mut prev: Option<(f64, f64)> = None; // previous good evaluation
-    let mut delta = load / k_point;
+    // A deflection of half the free radius is far beyond any contact the window
+    // holds (and keeps the road below the ring centre, where the kinematics hold).
+    let max_delta = 0.5 * free;
+    let mut delta = (load / k_point).min(max_delta);
     let mut best: Option<(Road, f64, ContactState, f64)> = None;
     let mut re_guess = free - delta;
     let mut last_fail: Option<EvalFailure> = None;
@@ -547,13 +574,11 @@ fn load_control(
             && b - lo.0 < 1e-12
         {
             // The load is out of reach: every deflection that would carry it fails.
-            let reachable = best.as_ref().map_or(0.0, |b| b.3);
-            let mut err = name_failure(f.clone(), "load", load, free);
-            if let Error::BottomOut { allowed, .. } | Error::WindowEdge { allowed, .. } = &mut err {
-                *allowed = format!("{allowed}; the largest load reached was {reachable:.1} N");
-            }
-            return Err(err);
+            // The bracket has closed on the limit deflection (bisection on the
+            // loaded radius), so `lo` holds the largest load carried.
+            return Err(out_of_reach(f, load, lo.1));
         }
+        delta = delta.min(max_delta);
         let rl = free - delta;
         let mut trial = state.clone();
         match driver.at_radius(problem, rl, rolling, re_guess, &mut trial) {
@@ -602,6 +627,7 @@ fn load_control(
                 let upper = hi.map(|h| h.0).or(bad).unwrap_or(4.0 * delta);
                 delta = 0.5 * (lo.0 + upper);
             }
+            Err(EvalFailure::Fatal(Error::Interrupted)) => return Err(Error::Interrupted),
             Err(EvalFailure::Fatal(e)) if hi.is_some_and(|h| h.0 <= delta) => return Err(e),
             Err(f) => {
                 bad = Some(bad.map_or(delta, |b| b.min(delta)));

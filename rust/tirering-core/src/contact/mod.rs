@@ -95,9 +95,12 @@ impl ContactOptions {
         if !(self.tol.is_finite() && self.tol > 0.0) {
             return Err(Error::invalid("tol", self.tol, "finite and > 0"));
         }
-        if self.max_iterations == 0 {
-            return Err(Error::invalid("max_iterations", 0.0, ">= 1"));
-        }
+        crate::error::size_in(
+            "max_iterations",
+            self.max_iterations,
+            1,
+            crate::limits::MAX_ITERATIONS,
+        )?;
         Ok(())
     }
 }

@@ -50,6 +50,8 @@ pub struct ContactProblem<'a> {
 pub enum SolveFailure {
     /// No node touches the road.
     NoContact,
+    /// A stop was requested ([`crate::interrupt`]).
+    Interrupted,
     /// The iteration limit was reached or the linear system was singular.
     NoConvergence {
         /// Iterations done.
@@ -85,6 +87,19 @@ pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) ->
         }
     }
     m
+}
+
+/// Where the gap `g` (u_s - h_local, >= 0 clear of the road, < 0 in contact) crosses
+/// zero between a node with gap `clear` and its neighbour with gap `touching`, as a
+/// fraction 0..=1 of the spacing from the first. A node released by the cycle guard
+/// can sit in the set "clear" with a small penetration, and two equal gaps give no
+/// crossing: both put the edge on the contact node (t = 1) instead of dividing by 0.
+fn crossing(clear: f64, touching: f64) -> f64 {
+    let d = clear - touching;
+    if clear < 0.0 || d.is_nan() || d <= 0.0 {
+        return 1.0;
+    }
+    (clear / d).clamp(0.0, 1.0)
 }
 
 impl<'a> ContactProblem<'a> {
@@ -151,6 +166,9 @@ impl<'a> ContactProblem<'a> {
         let mut flips = vec![0u8; n];
         let mut pinned = vec![false; n];
         for iteration in 1..=max_iterations {
+            if crate::interrupt::requested() {
+                return Err(SolveFailure::Interrupted);
+            }
             let mut nodes: Vec<usize> = (0..n).filter(|&j| active[j]).collect();
             if nodes.is_empty() && !restarted {
                 // A warm start from a deeper contact can leave the deflected ring
@@ -293,14 +311,14 @@ impl<'a> ContactProblem<'a> {
         };
         let (g0, v0) = gap(first - 1);
         let (g1, v1) = gap(first);
-        let t = g0 / (g0 - g1);
+        let t = crossing(g0, g1);
         let low = (
             self.grid.phi(first - 1) + t * self.grid.dphi,
             v0 + t * (v1 - v0),
         );
         let (g2, v2) = gap(last);
         let (g3, v3) = gap(last + 1);
-        let t = g2 / (g2 - g3);
+        let t = 1.0 - crossing(g3, g2);
         let high = (self.grid.phi(last) + t * self.grid.dphi, v2 + t * (v3 - v2));
         let ((phi_entry, v_entry), (phi_exit, _)) = match self.machine.direction {
             Direction::Forward => (low, high),
