@@ -87,6 +87,15 @@ FIELDS = list(tr.FIELD_DOCS)
 MAY_BE_ZERO = {"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"}
 
 
+def test_core_field_table_is_the_tire_and_the_spec():
+    """The core defines the tire's fields once (name, doc, unit, may_be_zero); the
+    Python Tire carries exactly those fields, and zero is allowed where SPEC §8 says."""
+    table = _tirering.TIRE_FIELDS
+    assert [f[0] for f in table] == FIELDS == list(tr.Tire.paper_205_55r16().to_dict())[: len(table)]
+    assert {f[0] for f in table if f[3]} == MAY_BE_ZERO
+    assert all(doc and unit for _, doc, unit, _ in table)
+
+
 @pytest.mark.parametrize("name", FIELDS)
 @pytest.mark.parametrize("bad", [-1.0, math.nan, math.inf, -math.inf])
 def test_bad_parameter_is_named(tire, name, bad):

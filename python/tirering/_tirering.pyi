@@ -32,10 +32,12 @@ __all__ = [
     "_raise_core_error",
     "_model_cache_len",
     "MODEL_CACHE_SIZE",
+    "TIRE_FIELDS",
 ]
 
 CORE_ERROR_VARIANTS: Final[list[str]]
 MODEL_CACHE_SIZE: Final[int]
+TIRE_FIELDS: Final[list[tuple[str, str, str, bool]]]
 
 def validate_tire(tire: Any) -> None: ...
 def paper_tire() -> dict[str, float]: ...

@@ -20,30 +20,10 @@ from .tir import rigid_ring_from_tir
 #: overflow or underflow in the modal sums, and no tire is that far off.
 MAGNITUDE = (1e-9, 1e12)
 
-#: Field name -> (unit, description), in declaration order.
+#: Field name -> (unit, description), in declaration order: derived from the core's
+#: one field table (``_tirering.TIRE_FIELDS``: name, description, unit, may_be_zero).
 FIELD_DOCS: dict[str, tuple[str, str]] = {
-    "b": ("m", "ring width"),
-    "h": ("m", "ring thickness"),
-    "rho": ("kg/m^3", "effective density of the ring"),
-    "R": ("m", "mean radius of the ring reference line"),
-    "p0": ("Pa", "inflation pressure"),
-    "EI": ("N m^2", "in-plane bending stiffness"),
-    "k_u": ("N/m^2", "radial sidewall foundation stiffness per unit length"),
-    "k_v": ("N/m^2", "tangential sidewall foundation stiffness per unit length"),
-    "c_u": ("N s/m^2", "radial foundation damping"),
-    "c_v": ("N s/m^2", "tangential foundation damping"),
-    "h0": ("m", "tread thickness from the ring reference line"),
-    "k_tread_n": ("N/m^2", "tread normal stiffness per unit length k'_E"),
-    "k_tread_t": ("N/m^2", "tread tangential stiffness per unit length k'_G"),
-    "m_b": ("kg", "rigid ring (belt) mass"),
-    "k_bx": ("N/m", "rim-belt horizontal spring"),
-    "k_bz": ("N/m", "rim-belt vertical spring"),
-    "k_bt": ("N m/rad", "rim-belt torsional spring"),
-    "I_b": ("kg m^2", "belt polar moment of inertia"),
-    "zeta_bx": ("-", "damping ratio, horizontal rim-belt mode"),
-    "zeta_bz": ("-", "damping ratio, vertical rim-belt mode"),
-    "zeta_bt": ("-", "damping ratio, torsional rim-belt mode"),
-    "R_c": ("m", "rim radius of a counterbalance"),
+    name: (unit, doc) for name, doc, unit, _ in _tirering.TIRE_FIELDS
 }
 
 

@@ -19,6 +19,9 @@ pub const MIN_DT: f64 = 1e-7;
 pub const MAX_STEPS: usize = 10_000_000;
 /// Most harmonics reported.
 pub const MAX_HARMONICS: usize = 50;
+/// Most orders of a linear model (internally a model may carry every order of a
+/// sampled trace, e.g. to start time stepping on its periodic state).
+pub const MAX_ORDERS: usize = 1000;
 /// Most revolutions of one simulation (the analysed ones included).
 pub const MAX_REVOLUTIONS: usize = 100_000;
 /// Most iterations of one contact solve.

@@ -86,7 +86,7 @@ impl LinearModel {
     /// three adjoint right-hand sides), summed with each order's pattern
     /// `cos(k phi_j)`, `sin(k phi_j)` (order 0: the uniform change, for the mean).
     pub fn new(setup: &Setup, n_orders: usize) -> Result<LinearModel> {
-        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_HARMONICS)?;
+        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_ORDERS)?;
         let tire = setup.tire;
         let grid = setup.prepared.grid;
         let road = crate::contact::Road::at_belt(
@@ -438,7 +438,13 @@ impl Expansion {
         let mut m = self.base.clone();
         for ((name, d), &fi) in self.fields.iter().zip(&self.derivatives).zip(f) {
             m.add_scaled(fi, d);
-            let v = self.base.tire.get(name).unwrap_or(f64::NAN);
+            let v = self.base.tire.get(name).ok_or_else(|| {
+                Error::invalid(
+                    &format!("tire_scatter.{name}"),
+                    0.0,
+                    "the name of a Tire field",
+                )
+            })?;
             m.tire.set(name, v * (1.0 + fi))?;
         }
         Ok(m)

@@ -6,54 +6,101 @@
 
 use crate::error::{Error, Result, non_negative, positive};
 
-/// Parameters of one tire. Field names follow SPEC §2 in snake case
-/// (`r` is R, `ei` is EI, `i_b` is I_b, `r_c` is R_c).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tire {
+/// One entry of the field table [`Tire::FIELDS`]: the public (Python) name, the
+/// description, the SI unit and whether SPEC §8 allows zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldSpec {
+    /// Public name (SPEC §2), as in Python and TOML.
+    pub name: &'static str,
+    /// One-line description.
+    pub doc: &'static str,
+    /// SI unit ("-" for a ratio).
+    pub unit: &'static str,
+    /// Zero allowed (else finite and > 0).
+    pub may_be_zero: bool,
+}
+
+/// The one definition of the tire's fields: the struct, [`Tire::FIELDS`],
+/// [`Tire::fields`] and [`Tire::set`] are all generated from this list.
+macro_rules! tire_fields {
+    ($( #[doc = $doc:literal] $field:ident : $name:literal, $unit:literal, $zero:literal; )*) => {
+        /// Parameters of one tire. Field names follow SPEC §2 in snake case
+        /// (`r` is R, `ei` is EI, `i_b` is I_b, `r_c` is R_c).
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Tire {
+            $( #[doc = $doc] pub $field: f64, )*
+        }
+
+        impl Tire {
+            /// The field table, in declaration order (exported to Python as
+            /// `_tirering.TIRE_FIELDS`).
+            pub const FIELDS: &'static [FieldSpec] = &[
+                $( FieldSpec { name: $name, doc: $doc.trim_ascii(), unit: $unit, may_be_zero: $zero }, )*
+            ];
+
+            /// Number of fields.
+            pub const N_FIELDS: usize = [$($name),*].len();
+
+            /// Every field with its public (Python) name, in declaration order.
+            pub fn fields(&self) -> [(&'static str, f64); Self::N_FIELDS] {
+                [ $( ($name, self.$field), )* ]
+            }
+
+            fn slot(&mut self, name: &str) -> Option<&mut f64> {
+                match name {
+                    $( $name => Some(&mut self.$field), )*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+tire_fields! {
     /// Ring width b (m).
-    pub b: f64,
+    b: "b", "m", false;
     /// Ring thickness h (m).
-    pub h: f64,
+    h: "h", "m", false;
     /// Effective density of the ring (kg/m^3).
-    pub rho: f64,
+    rho: "rho", "kg/m^3", false;
     /// Mean radius of the ring reference line R (m).
-    pub r: f64,
+    r: "R", "m", false;
     /// Inflation pressure p0 (Pa).
-    pub p0: f64,
+    p0: "p0", "Pa", true;
     /// In-plane bending stiffness EI (N m^2).
-    pub ei: f64,
+    ei: "EI", "N m^2", true;
     /// Radial sidewall foundation stiffness per unit circumferential length (N/m^2).
-    pub k_u: f64,
+    k_u: "k_u", "N/m^2", true;
     /// Tangential sidewall foundation stiffness per unit circumferential length (N/m^2).
-    pub k_v: f64,
+    k_v: "k_v", "N/m^2", true;
     /// Radial foundation damping (N s/m^2).
-    pub c_u: f64,
+    c_u: "c_u", "N s/m^2", true;
     /// Tangential foundation damping (N s/m^2).
-    pub c_v: f64,
+    c_v: "c_v", "N s/m^2", true;
     /// Tread thickness from the ring reference line (m); free outer radius R + h0.
-    pub h0: f64,
+    h0: "h0", "1", false;
     /// Tread normal stiffness per unit circumferential length k'_E (N/m^2).
-    pub k_tread_n: f64,
+    k_tread_n: "k_tread_n", "N/m^2", false;
     /// Tread tangential stiffness per unit circumferential length k'_G (N/m^2).
-    pub k_tread_t: f64,
+    k_tread_t: "k_tread_t", "N/m^2", false;
     /// Rigid ring (belt) mass (kg).
-    pub m_b: f64,
+    m_b: "m_b", "kg", false;
     /// Rim–belt horizontal spring (N/m).
-    pub k_bx: f64,
+    k_bx: "k_bx", "N/m", false;
     /// Rim–belt vertical spring (N/m).
-    pub k_bz: f64,
+    k_bz: "k_bz", "N/m", false;
     /// Rim–belt torsional spring (N m/rad).
-    pub k_bt: f64,
+    k_bt: "k_bt", "N m/rad", false;
     /// Belt polar moment of inertia (kg m^2).
-    pub i_b: f64,
+    i_b: "I_b", "kg m^2", false;
     /// Damping ratio of the horizontal rim–belt mode.
-    pub zeta_bx: f64,
+    zeta_bx: "zeta_bx", "-", true;
     /// Damping ratio of the vertical rim–belt mode.
-    pub zeta_bz: f64,
+    zeta_bz: "zeta_bz", "-", true;
     /// Damping ratio of the rim–belt torsion mode.
-    pub zeta_bt: f64,
+    zeta_bt: "zeta_bt", "-", true;
     /// Rim radius where a counterbalance sits (m).
-    pub r_c: f64,
+    r_c: "R_c", "m", false;
 }
 
 impl Tire {
@@ -103,60 +150,10 @@ impl Tire {
         self.r + self.h0
     }
 
-    /// Every field with its public (Python) name, in declaration order.
-    pub fn fields(&self) -> [(&'static str, f64); 22] {
-        [
-            ("b", self.b),
-            ("h", self.h),
-            ("rho", self.rho),
-            ("R", self.r),
-            ("p0", self.p0),
-            ("EI", self.ei),
-            ("k_u", self.k_u),
-            ("k_v", self.k_v),
-            ("c_u", self.c_u),
-            ("c_v", self.c_v),
-            ("h0", self.h0),
-            ("k_tread_n", self.k_tread_n),
-            ("k_tread_t", self.k_tread_t),
-            ("m_b", self.m_b),
-            ("k_bx", self.k_bx),
-            ("k_bz", self.k_bz),
-            ("k_bt", self.k_bt),
-            ("I_b", self.i_b),
-            ("zeta_bx", self.zeta_bx),
-            ("zeta_bz", self.zeta_bz),
-            ("zeta_bt", self.zeta_bt),
-            ("R_c", self.r_c),
-        ]
-    }
-
     /// Set a field by its public (Python) name; an unknown name is an error.
     pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
-        let slot = match name {
-            "b" => &mut self.b,
-            "h" => &mut self.h,
-            "rho" => &mut self.rho,
-            "R" => &mut self.r,
-            "p0" => &mut self.p0,
-            "EI" => &mut self.ei,
-            "k_u" => &mut self.k_u,
-            "k_v" => &mut self.k_v,
-            "c_u" => &mut self.c_u,
-            "c_v" => &mut self.c_v,
-            "h0" => &mut self.h0,
-            "k_tread_n" => &mut self.k_tread_n,
-            "k_tread_t" => &mut self.k_tread_t,
-            "m_b" => &mut self.m_b,
-            "k_bx" => &mut self.k_bx,
-            "k_bz" => &mut self.k_bz,
-            "k_bt" => &mut self.k_bt,
-            "I_b" => &mut self.i_b,
-            "zeta_bx" => &mut self.zeta_bx,
-            "zeta_bz" => &mut self.zeta_bz,
-            "zeta_bt" => &mut self.zeta_bt,
-            "R_c" => &mut self.r_c,
-            _ => return Err(Error::invalid(name, value, "the name of a Tire field")),
+        let Some(slot) = self.slot(name) else {
+            return Err(Error::invalid(name, value, "the name of a Tire field"));
         };
         *slot = value;
         Ok(())
@@ -171,11 +168,8 @@ impl Tire {
     /// may be zero; all others strictly positive; h0 < R and h < R; k_u + k_v > 0
     /// (otherwise the ring has no support at all).
     pub fn validate(&self) -> Result<()> {
-        const MAY_BE_ZERO: [&str; 9] = [
-            "c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v",
-        ];
-        for (name, value) in self.fields() {
-            if MAY_BE_ZERO.contains(&name) {
+        for (spec, (name, value)) in Self::FIELDS.iter().zip(self.fields()) {
+            if spec.may_be_zero {
                 non_negative(name, value)?;
             } else {
                 positive(name, value)?;

@@ -116,3 +116,63 @@ fn bad_inputs_name_their_parameter() {
         solve_contact(&soft, Control::Load(4000.0), RollingRadius::Solve, rest, &o).unwrap_err();
     assert!(matches!(e, tirering_core::Error::BottomOut { .. }), "{e}");
 }
+
+/// The band solver of the time loop (chord Newton, f32 inverse and f32 `T` for the
+/// corrections) against the standalone Newton solve on the same states: along 300
+/// steps of a road moving by up to 0.3 mm and a varying belt slip, the forces agree
+/// to within what the 1e-10 m tolerance allows through the tread springs under the
+/// patch (k'_E times the contact length), and the error does not grow with the
+/// steps (the f32 drift claim in `contact/band.rs`).
+#[test]
+fn band_solver_matches_newton_along_a_moving_road_without_drift() {
+    use tirering_core::contact::{BandSolver, ContactProblem, Road, node_resultant};
+    use tirering_core::rolling::Setup;
+    let t = Tire::paper_205_55r16();
+    let setup = Setup::new(&t, 4000.0, 60.0 / 3.6, &ContactOptions::default()).unwrap();
+    let problem = ContactProblem {
+        kernel: &setup.prepared.kernel,
+        grid: &setup.prepared.grid,
+        tread: &setup.prepared.tread,
+        radius: t.r,
+    };
+    let road_at = |k: usize| {
+        let s = k as f64 / 300.0 * 2.0 * std::f64::consts::PI;
+        Road {
+            distance: setup.loaded_radius + setup.q0[1] + 0.3e-3 * s.sin(),
+            effective_radius: setup.effective_radius,
+            tip_shift: -setup.q0[0] - t.r * setup.q0[2] + 0.05e-3 * (2.0 * s).cos(),
+        }
+    };
+    let mut band = BandSolver::new(&problem, &road_at(0), &setup.state).unwrap();
+    let mut state = setup.state.clone();
+    let opts = ContactOptions::default();
+    let bound = t.k_tread_n * setup.solution.contact_length * opts.tol;
+    let mut errors = Vec::new();
+    for k in 1..=300 {
+        let road = road_at(k);
+        let f_band = band
+            .solve(&problem, &road, opts.tol, opts.max_iterations)
+            .unwrap();
+        problem
+            .solve(&road, &mut state, opts.method, 1e-13, 200)
+            .unwrap();
+        let mut f_newton = nalgebra::Vector3::zeros();
+        for j in 0..problem.grid.len {
+            if state.active[j] {
+                let f = problem.forces(&road, j, &state.u[j]);
+                f_newton += node_resultant(problem.grid.phi(j), t.r, &state.u[j], &f);
+            }
+        }
+        let e = (f_band[0] - f_newton[0])
+            .abs()
+            .max((f_band[1] - f_newton[1]).abs());
+        assert!(e.is_finite() && e < bound, "step {k}: {e} N >= {bound} N");
+        errors.push(e);
+    }
+    let early = errors[..100].iter().cloned().fold(0.0, f64::max);
+    let late = errors[200..].iter().cloned().fold(0.0, f64::max);
+    assert!(
+        late <= early.max(bound / 10.0),
+        "drift: {early} N early, {late} N late"
+    );
+}

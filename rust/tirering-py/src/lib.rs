@@ -46,5 +46,6 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(error::_raise_core_error, m)?)?;
     m.add_function(wrap_pyfunction!(linear::_model_cache_len, m)?)?;
     m.add("MODEL_CACHE_SIZE", linear::MODEL_CACHE_SIZE)?;
+    m.add("TIRE_FIELDS", tire::field_table())?;
     Ok(())
 }

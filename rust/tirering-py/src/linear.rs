@@ -155,6 +155,12 @@ pub fn linear_response<'py>(
     )?;
     let r = detached(py, || -> tirering_core::Result<_> {
         t.validate()?;
+        tirering_core::error::size_in(
+            "n_harmonics",
+            n_harmonics,
+            1,
+            tirering_core::limits::MAX_HARMONICS,
+        )?;
         if !(speed.is_finite() && speed > 0.0) {
             return Err(tirering_core::Error::invalid(
                 "speed",
