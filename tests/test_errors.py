@@ -91,7 +91,9 @@ def test_core_field_table_is_the_tire_and_the_spec():
     """The core defines the tire's fields once (name, doc, unit, may_be_zero); the
     Python Tire carries exactly those fields, and zero is allowed where SPEC §8 says."""
     table = _tirering.TIRE_FIELDS
-    assert [f[0] for f in table] == FIELDS == list(tr.Tire.paper_205_55r16().to_dict())[: len(table)]
+    assert (
+        [f[0] for f in table] == FIELDS == list(tr.Tire.paper_205_55r16().to_dict())[: len(table)]
+    )
     assert {f[0] for f in table if f[3]} == MAY_BE_ZERO
     assert all(doc and unit for _, doc, unit, _ in table)
 
