@@ -134,14 +134,12 @@ fn band_solver_matches_newton_along_a_moving_road_without_drift() {
         grid: &setup.prepared.grid,
         tread: &setup.prepared.tread,
         radius: t.r,
+        machine: setup.prepared.machine,
     };
     let road_at = |k: usize| {
         let s = k as f64 / 300.0 * 2.0 * std::f64::consts::PI;
-        Road {
-            distance: setup.loaded_radius + setup.q0[1] + 0.3e-3 * s.sin(),
-            effective_radius: setup.effective_radius,
-            tip_shift: -setup.q0[0] - t.r * setup.q0[2] + 0.05e-3 * (2.0 * s).cos(),
-        }
+        let q = setup.q0 + nalgebra::Vector3::new(0.05e-3 * (2.0 * s).cos(), 0.3e-3 * s.sin(), 0.0);
+        Road::at_belt(setup.loaded_radius, setup.effective_radius, &q, t.r, None)
     };
     let mut band = BandSolver::new(&problem, &road_at(0), &setup.state).unwrap();
     let mut state = setup.state.clone();
