@@ -68,10 +68,20 @@ def main() -> None:
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=12)
     ap.add_argument("--check-samples", type=int, default=100_000)
+    ap.add_argument(
+        "--verify-only",
+        action="store_true",
+        help="no run: check the dataset at --out as it stands (it may be incomplete)",
+    )
     args = ap.parse_args()
+    study = mc.Study.from_toml(STUDY)
+    if args.verify_only:
+        result = mc.StudyResult.open(args.out)
+        figures = {"rows": result.rows, "bytes": result.bytes, "complete": result.complete}
+        verify(study, result, args, figures)
+        return
     from dask.distributed import Client, LocalCluster
 
-    study = mc.Study.from_toml(STUDY)
     rows = args.n * len(study.speeds_kmh)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -111,6 +121,13 @@ def main() -> None:
     figures["rows"] = result.rows
     figures["bytes"] = result.bytes
     figures["client_peak_rss_mb_after_run"] = peak_rss_mb()
+    verify(study, result, args, figures)
+
+
+def verify(
+    study: mc.Study, result: mc.StudyResult, args: argparse.Namespace, figures: dict
+) -> None:
+    """Summaries from the dataset, then the three checks against independent answers."""
     t0 = time.perf_counter()
     summary = result.summary
     figures["summary_scan_s"] = time.perf_counter() - t0
@@ -143,11 +160,8 @@ def main() -> None:
             for q in (0.5, 0.9, 0.99, 0.999):
                 r = math.floor(q * (len(x) - 1))
                 exact = float(np.partition(x, r)[r])
-                got = float(
-                    summary[(summary.speed_kmh == v) & (summary.output == c)][f"p{100 * q:g}"].iloc[
-                        0
-                    ]
-                )
+                at = (summary.speed_kmh == v) & (summary.output == c)
+                got = float(summary.loc[at, f"p{100 * q:g}"].iloc[0])
                 worst = max(worst, abs(got - exact) / exact)
     assert worst <= 1e-3 * (1 + 1e-9), worst
     figures["percentile_worst_relative_error"] = worst
