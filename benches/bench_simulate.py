@@ -78,7 +78,7 @@ def main() -> None:
     st = tr.static_state(tire, 4000.0, 120.0)
     t_setup = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sim = tr.simulate(tire, 120.0, **kw)
+    sim = tr.simulate(tire, 120.0, start="static", **kw)
     t_total = time.perf_counter() - t0
     per_rev_core = sim.stepping_seconds / sim.revolutions
     per_step_core = sim.stepping_seconds / (sim.revolutions * sim.steps_per_rev)

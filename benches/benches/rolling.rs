@@ -7,6 +7,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use tirering_core::Tire;
 use tirering_core::contact::ContactOptions;
+use tirering_core::linear::LinearModel;
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
 use tirering_core::rolling::{RollingOptions, Setup, simulate};
 
@@ -18,6 +19,9 @@ fn benches(c: &mut Criterion) {
         b.iter(|| Setup::new(black_box(&tire), 4000.0, speed, &opts).unwrap())
     });
     let setup = Setup::new(&tire, 4000.0, speed, &opts).unwrap();
+    c.bench_function("linear_model_120kmh", |b| {
+        b.iter(|| LinearModel::new(black_box(&setup), 10).unwrap())
+    });
     let nu = NonUniformity {
         runout: Fourier::harmonic(1, 0.2e-3, 0.0),
         unbalance: Some(Unbalance {
@@ -39,6 +43,14 @@ fn benches(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("simulate_to_steady_120kmh", |b| {
         b.iter(|| simulate(black_box(&setup), &nu, &ro).unwrap())
+    });
+    // the fast solver's steady-state answer for a design it has not seen: coupled
+    // setup, linear model and one response
+    group.bench_function("steady_harmonics_unseen_design_120kmh", |b| {
+        b.iter(|| {
+            let s = Setup::new(black_box(&tire), 4000.0, speed, &opts).unwrap();
+            LinearModel::new(&s, 10).unwrap().response(&nu).unwrap()
+        })
     });
     group.finish();
 }

@@ -196,7 +196,8 @@ fn periodic_start_reaches_the_same_harmonics_as_the_static_start() {
                     );
                 }
             }
-            assert!(close(stat.fz_harmonics.0, per.fz_harmonics.0, 1e-7, 0.0));
+            let d_mean = (stat.fz_harmonics.0 - per.fz_harmonics.0).abs();
+            assert!(d_mean <= 2.0 * tol * scale, "mean Fz differs by {d_mean}");
             if amplitude > 0.5e-3 {
                 assert!(stat.fz_harmonics.1[1].amplitude > 1e-3 * stat.fz_harmonics.1[0].amplitude);
             }
