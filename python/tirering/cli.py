@@ -595,6 +595,10 @@ def _case_from_options(args: argparse.Namespace) -> Case:
         mm = getattr(args, f"{key}_mm")
         if mm is None:
             return None
+        limit_mm = 1e3 * (Runout._max_deviation or 0.05)
+        if not abs(mm) < limit_mm:
+            flag = "--" + key.replace("_", "-") + "-mm"
+            raise CliError(f"{flag}: {mm:g} mm is out of range: allowed |value| < {limit_mm:g} mm")
         return Runout.harmonic(
             mm * 1e-3,
             order=getattr(args, f"{key}_order"),
