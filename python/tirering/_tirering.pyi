@@ -1,6 +1,6 @@
 """Type stubs of the compiled core ``tirering._tirering`` (hand-written)."""
 
-from typing import Any, Final
+from typing import Any, Final, TypedDict, Unpack
 
 import numpy as np
 import numpy.typing as npt
@@ -33,11 +33,68 @@ __all__ = [
     "_model_cache_len",
     "MODEL_CACHE_SIZE",
     "TIRE_FIELDS",
+    "CONTACT_DEFAULTS",
+    "ROLLING_DEFAULTS",
+    "LIMITS",
 ]
 
 CORE_ERROR_VARIANTS: Final[list[str]]
 MODEL_CACHE_SIZE: Final[int]
 TIRE_FIELDS: Final[list[tuple[str, str, str, bool]]]
+CONTACT_DEFAULTS: Final[dict[str, Any]]
+ROLLING_DEFAULTS: Final[dict[str, Any]]
+LIMITS: Final[dict[str, int | float]]
+
+class _ContactNumerics(TypedDict, total=False):
+    """The contact keywords but `method` (defaults in CONTACT_DEFAULTS; None keeps the
+    default)."""
+
+    window: float | None
+    node_spacing: float | None
+    n_max: int | None
+    tread_moment: bool | None
+    tol: float | None
+    max_iterations: int | None
+    drum_radius: float | None
+    direction: str | None
+
+class _ContactOptions(_ContactNumerics, total=False):
+    """The contact keywords (defaults in CONTACT_DEFAULTS; None keeps the default)."""
+
+    method: str | None
+
+class _BatchOptions(_ContactNumerics, total=False):
+    """The contact keywords of a Monte-Carlo batch and n_harmonics."""
+
+    n_harmonics: int | None
+
+class _FastOptions(_ContactOptions, total=False):
+    """The contact keywords and n_harmonics (default in ROLLING_DEFAULTS)."""
+
+    n_harmonics: int | None
+
+class _RollingOptions(_FastOptions, total=False):
+    """The contact and time-stepping keywords (defaults in ROLLING_DEFAULTS)."""
+
+    dt: float | None
+    revolutions: int | None
+    steady_tol: float | None
+    max_revolutions: int | None
+    with_contact: bool | None
+    periodic_start: bool | None
+
+class _GridOptions(TypedDict, total=False):
+    """The contact keywords of the dense flexibility matrix."""
+
+    n_max: int | None
+    window: float | None
+    node_spacing: float | None
+
+class _TreadOptions(TypedDict, total=False):
+    """The contact keywords of the tread law alone."""
+
+    window: float | None
+    drum_radius: float | None
 
 def validate_tire(tire: Any) -> None: ...
 def paper_tire() -> dict[str, float]: ...
@@ -50,9 +107,7 @@ def flexibility_matrix(
     tire: Any,
     omega: float,
     n_min: int = 0,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    **options: Unpack[_GridOptions],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def solve_contact(
     tire: Any,
@@ -62,15 +117,7 @@ def solve_contact(
     omega: float | None = None,
     speed: float | None = None,
     effective_radius: float | None = None,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    n_max: int = 100,
-    tread_moment: bool = True,
-    tol: float = 1e-10,
-    max_iterations: int = 50,
-    method: str = "newton",
-    drum_radius: float | None = None,
-    direction: str = "forward",
+    **options: Unpack[_ContactOptions],
 ) -> dict[str, Any]: ...
 def tread_kinematics(
     tire: Any,
@@ -78,13 +125,12 @@ def tread_kinematics(
     loaded_radius: float,
     effective_radius: float,
     *,
-    drum_radius: float | None = None,
     u_b: npt.NDArray[np.float64] | None = None,
     v_b: npt.NDArray[np.float64] | None = None,
     beta: npt.NDArray[np.float64] | None = None,
-    window: float = 0.4,
+    **options: Unpack[_TreadOptions],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-def min_drum_radius(tire: Any, window: float = 0.4) -> float: ...
+def min_drum_radius(tire: Any, window: float | None = None) -> float: ...
 def fourier_from_samples(
     values: npt.NDArray[np.float64],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
@@ -92,37 +138,14 @@ def rolling_setup(
     tire: Any,
     load: float,
     speed: float,
-    *,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    n_max: int = 100,
-    tread_moment: bool = True,
-    tol: float = 1e-10,
-    max_iterations: int = 50,
-    drum_radius: float | None = None,
-    direction: str = "forward",
+    **options: Unpack[_ContactOptions],
 ) -> dict[str, Any]: ...
 def simulate_cases(
     tire: Any,
     load: float,
     speed: float,
     cases: list[dict[str, Any]],
-    *,
-    dt: float | None = None,
-    revolutions: int = 2,
-    steady_tol: float = 1e-4,
-    max_revolutions: int = 400,
-    n_harmonics: int = 10,
-    with_contact: bool = True,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    n_max: int = 100,
-    tread_moment: bool = True,
-    tol: float = 1e-10,
-    max_iterations: int = 50,
-    periodic_start: bool = True,
-    drum_radius: float | None = None,
-    direction: str = "forward",
+    **options: Unpack[_RollingOptions],
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
 def montecarlo_batch(
     tire: Any,
@@ -134,32 +157,15 @@ def montecarlo_batch(
     stop: int,
     *,
     threads: int | None = None,
-    n_harmonics: int = 10,
     method: str = "linear",
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    n_max: int = 100,
-    tread_moment: bool = True,
-    tol: float = 1e-10,
-    max_iterations: int = 50,
-    drum_radius: float | None = None,
-    direction: str = "forward",
+    **options: Unpack[_BatchOptions],
 ) -> dict[str, Any]: ...
 def linear_response(
     tire: Any,
     load: float,
     speed: float,
     case: dict[str, Any],
-    *,
-    n_harmonics: int = 10,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    n_max: int = 100,
-    tread_moment: bool = True,
-    tol: float = 1e-10,
-    max_iterations: int = 50,
-    drum_radius: float | None = None,
-    direction: str = "forward",
+    **options: Unpack[_FastOptions],
 ) -> dict[str, Any]: ...
 def _raise_core_error(kind: str) -> None: ...
 def _model_cache_len() -> int: ...

@@ -32,11 +32,13 @@ from .errors import ConvergenceError, ParameterError
 from .machine import DIRECTIONS
 from .modal import natural_frequencies
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
-from .rolling import METHODS, SIGNALS, Case, speed_sweep
+from .rolling import METHODS, NOMINAL_LOAD, SIGNALS, Case, speed_sweep
 from .tire import Tire
 
 PROG = "tirering"
-DEFAULT_LOAD = 4000.0
+DEFAULT_LOAD = NOMINAL_LOAD
+#: The range of a harmonic order, as help texts show it.
+_ORDERS = "{}..{}".format(*units.HARMONICS)
 
 
 class CliError(Exception):
@@ -288,9 +290,9 @@ def reproduce(args: argparse.Namespace) -> None:
 def _frequencies_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--n-max",
-        type=_int("--n-max", 0, 2000),
+        type=_int("--n-max", *units.N_MAX_LISTING),
         default=6,
-        help="highest mode number listed, 0..2000 (default: 6)",
+        help="highest mode number listed, {}..{} (default: 6)".format(*units.N_MAX_LISTING),
     )
     p.add_argument(
         "--speed-kmh",
@@ -422,9 +424,9 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
         )
         g.add_argument(
             f"--{key}-order",
-            type=_int(f"--{key}-order", 1, 50),
+            type=_int(f"--{key}-order", *units.HARMONICS),
             default=1,
-            help=f"order of the {what} run-out, 1..50 (default: 1)",
+            help=f"order of the {what} run-out, {_ORDERS} (default: 1)",
         )
     g.add_argument(
         "--mounting-angle-deg",
@@ -445,15 +447,15 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--stiffness-order",
-        type=_int("--stiffness-order", 1, 50),
+        type=_int("--stiffness-order", *units.HARMONICS),
         default=1,
-        help="order of the stiffness variation, 1..50 (default: 1)",
+        help=f"order of the stiffness variation, {_ORDERS} (default: 1)",
     )
     p.add_argument(
         "--orders",
-        type=_int("--orders", 1, 50),
+        type=_int("--orders", *units.HARMONICS),
         default=5,
-        help="harmonic orders reported, 1..N, 1..50 (default: 5)",
+        help=f"harmonic orders reported, 1..N, {_ORDERS} (default: 5)",
     )
     p.add_argument(
         "--both-directions",
@@ -852,7 +854,7 @@ def _names(flag: str, allowed: Sequence[str]) -> Callable[[str], tuple[str, ...]
 
 
 def _orders(text: str) -> tuple[int, ...]:
-    parse = _int("--orders", 1, 50)
+    parse = _int("--orders", *units.HARMONICS)
     return tuple(parse(t.strip()) for t in text.split(","))
 
 

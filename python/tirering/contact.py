@@ -14,6 +14,7 @@ from . import _tirering, units
 from .errors import parameter_error, require_int, require_real
 from .machine import Machine, check_drum_radius, resolve
 from .tire import Tire
+from .units import CONTACT_DEFAULTS as _DEFAULTS
 from .units import KMH
 
 #: Contact solution methods: Newton (the default) or plain substitution (SPEC §4).
@@ -102,13 +103,13 @@ def solve_contact(
     omega: float | None = None,
     speed_kmh: float | None = None,
     effective_radius: float | None = None,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
-    tread_moment: bool = True,
-    method: str = "newton",
-    tol: float = 1e-10,
-    max_iterations: int = 50,
+    n_max: int = _DEFAULTS["n_max"],
+    window: float = _DEFAULTS["window"],
+    node_spacing: float = _DEFAULTS["node_spacing"],
+    tread_moment: bool = _DEFAULTS["tread_moment"],
+    method: str = _DEFAULTS["method"],
+    tol: float = _DEFAULTS["tol"],
+    max_iterations: int = _DEFAULTS["max_iterations"],
     drum_radius: float | None = None,
     direction: str = "forward",
     machine: Machine | None = None,
@@ -123,10 +124,11 @@ def solve_contact(
     ``direction`` gives its sense) or ``speed_kmh`` (omega = V / R_e solved as a fixed
     point; V is the drum surface speed on a drum). R_e is solved so that the tread enters
     the contact unsheared, unless ``effective_radius`` prescribes it. ``node_spacing`` is
-    the largest arc length R dphi between nodes (m, <= 0.005), ``window`` the half-width of
-    the node window (rad). ``method="substitution"`` runs plain substitution, which diverges
-    for realistic tread stiffness (kept to show it). Raises ParameterError for bad input
-    (including loads that lift off or bottom out the tread) and ConvergenceError.
+    the largest arc length R dphi between nodes (m, within :data:`units.NODE_SPACING`),
+    ``window`` the half-width of the node window (rad). ``method="substitution"`` runs
+    plain substitution, which diverges for realistic tread stiffness (kept to show it).
+    Raises ParameterError for bad input (including loads that lift off or bottom out the
+    tread) and ConvergenceError.
     """
     tire = units.tire(tire)
     kwargs, machine_load = resolve(drum_radius, direction, machine, load)
@@ -228,7 +230,7 @@ def tread_kinematics(
     u_b: Any = None,
     v_b: Any = None,
     beta: Any = None,
-    window: float = 0.4,
+    window: float = _DEFAULTS["window"],
 ) -> tuple[np.ndarray, np.ndarray]:
     """The tread law on its own (SPEC §4, §10), the one every solver uses: tread height
     ``u_s`` and tip shear ``v_s`` (m) at angles ``phi`` (rad) of tips stuck to the flat

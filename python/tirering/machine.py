@@ -20,6 +20,7 @@ from typing import Any
 
 from . import _tirering
 from .errors import parameter_error, require_real
+from .units import CONTACT_DEFAULTS
 
 #: Directions of rotation: "forward" spins in +theta (material moves toward +phi, the
 #: leading edge of the contact at phi < 0); "reverse" is the opposite spin.
@@ -48,7 +49,7 @@ def check_direction(direction: Any) -> str:
     return direction
 
 
-def min_drum_radius(tire: Any, window: float = 0.4) -> float:
+def min_drum_radius(tire: Any, window: float = CONTACT_DEFAULTS["window"]) -> float:
     """The smallest drum radius the model accepts for ``tire`` and node ``window``
     (rad): every window node's stuck tip must lie on the half of the drum that faces
     the wheel, R_d >= 2 (R + h0) window / pi (docs/model.md, "Drum road wheel")."""

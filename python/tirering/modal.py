@@ -10,6 +10,7 @@ import pandas as pd
 from . import _tirering, units
 from .errors import require_real
 from .tire import Tire
+from .units import CONTACT_DEFAULTS
 
 
 def _check_omega(omega: float, tire: Tire | None = None) -> float:
@@ -22,12 +23,8 @@ def _check_omega(omega: float, tire: Tire | None = None) -> float:
 
 
 def _modes(name: str, n: int, low: int) -> int:
-    """A mode-number bound as an int in low..2000 (SPEC §8)."""
+    """A mode-number bound as an int from ``low`` to the core's largest (SPEC §8)."""
     return units.n_max(n, (low, units.N_MAX_KERNEL[1]), name)
-
-
-def _grid(window: float, node_spacing: float) -> tuple[float, float]:
-    return units.window(window), units.node_spacing(node_spacing)
 
 
 def modal_coefficients(tire: Tire, n_max: int = 10, omega: float = 0.0) -> pd.DataFrame:
@@ -66,9 +63,9 @@ def flexibility_matrix(
     omega: float = 0.0,
     *,
     n_min: int = 0,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    n_max: int = CONTACT_DEFAULTS["n_max"],
+    window: float = CONTACT_DEFAULTS["window"],
+    node_spacing: float = CONTACT_DEFAULTS["node_spacing"],
 ) -> tuple[np.ndarray, np.ndarray]:
     """The dense flexibility matrix T (3N x 3N, node-major [u, v, beta] per node) on the
     uniform window grid, with the node angles: ``phi, T = flexibility_matrix(tire)``.
@@ -78,13 +75,19 @@ def flexibility_matrix(
         units.tire(tire),
         _check_omega(omega, tire),
         _modes("n_min", n_min, 0),
-        _modes("n_max", n_max, 8),
-        *_grid(window, node_spacing),
+        n_max=_modes("n_max", n_max, units.N_MAX_KERNEL[0]),
+        window=units.window(window),
+        node_spacing=units.node_spacing(node_spacing),
     )
 
 
 def modal_block(
-    tire: Tire, delta: float, omega: float = 0.0, *, n_min: int = 0, n_max: int = 100
+    tire: Tire,
+    delta: float,
+    omega: float = 0.0,
+    *,
+    n_min: int = 0,
+    n_max: int = CONTACT_DEFAULTS["n_max"],
 ) -> np.ndarray:
     """The 3x3 block T(delta) of the flexibility kernel by the direct modal sum."""
     return _tirering.modal_block(
@@ -93,10 +96,10 @@ def modal_block(
         # T is 2 pi periodic in delta: reduce exactly (a huge delta would lose cos/sin)
         math.remainder(require_real("delta", delta, "finite (rad)"), 2 * math.pi),
         _modes("n_min", n_min, 0),
-        _modes("n_max", n_max, 8),
+        _modes("n_max", n_max, units.N_MAX_KERNEL[0]),
     )
 
 
-def point_load_stiffness(tire: Tire, n_max: int = 100) -> float:
+def point_load_stiffness(tire: Tire, n_max: int = CONTACT_DEFAULTS["n_max"]) -> float:
     """Radial stiffness of the standalone ring (rim fixed) under a point load, R / T_uu(0) (N/m)."""
     return units.tire(tire).R / float(modal_block(tire, 0.0, n_max=n_max)[0, 0])

@@ -19,8 +19,8 @@ from . import _tirering, units
 from .errors import parameter_error, require_int, require_real
 from .units import UNBALANCE_MASS_MAX, length_hint
 
-#: Highest order of a run-out or stiffness series (SPEC §8: harmonics 1..50).
-MAX_ORDER = 50
+#: Highest order of a run-out or stiffness series (SPEC §8: the harmonics reported).
+MAX_ORDER = units.HARMONICS[1]
 #: Most samples of one revolution accepted by ``samples``.
 MAX_SAMPLES = 100_000
 

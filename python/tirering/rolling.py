@@ -17,7 +17,9 @@ from .errors import ConvergenceError, ParameterError, parameter_error, require_i
 from .machine import Machine, resolve
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
 from .tire import Tire
+from .units import CONTACT_DEFAULTS as _CONTACT
 from .units import KMH
+from .units import ROLLING_DEFAULTS as _ROLLING
 
 SIGNALS = ("fz", "fx", "my")
 #: Solvers of :func:`speed_sweep`: time stepping (:func:`simulate`) or the linearised
@@ -335,14 +337,14 @@ def simulate_cases(
     direction: str = "forward",
     machine: Machine | None = None,
     dt: float | None = None,
-    revolutions: int = 2,
-    steady_tol: float = 1e-4,
-    max_revolutions: int = 400,
-    n_harmonics: int = 10,
-    contact: bool = True,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    revolutions: int = _ROLLING["revolutions"],
+    steady_tol: float = _ROLLING["steady_tol"],
+    max_revolutions: int = _ROLLING["max_revolutions"],
+    n_harmonics: int = _ROLLING["n_harmonics"],
+    contact: bool = _ROLLING["with_contact"],
+    n_max: int = _CONTACT["n_max"],
+    window: float = _CONTACT["window"],
+    node_spacing: float = _CONTACT["node_spacing"],
     start: str = "periodic",
 ) -> list[SimulationResult | Exception]:
     """Simulate several non-uniformity cases at one speed, sharing the coupled setup,
@@ -366,6 +368,18 @@ def simulate_cases(
         node_spacing,
         start,
     )
+    return _run_cases(tire, speed, cases, load, mach, opts)
+
+
+def _run_cases(
+    tire: Tire,
+    speed: float,
+    cases: Sequence[Case],
+    load: float,
+    mach: Mapping[str, Any],
+    opts: Mapping[str, Any],
+) -> list[SimulationResult | Exception]:
+    """:func:`simulate_cases` on validated arguments (``opts`` from :func:`_options`)."""
     _check_steps(tire, speed, opts)
     if isinstance(cases, Case | str) or not isinstance(cases, Sequence):
         raise parameter_error("cases", cases, "a sequence of tirering.Case")
@@ -411,14 +425,14 @@ def simulate(
     direction: str = "forward",
     machine: Machine | None = None,
     dt: float | None = None,
-    revolutions: int = 2,
-    steady_tol: float = 1e-4,
-    max_revolutions: int = 400,
-    n_harmonics: int = 10,
-    contact: bool = True,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    revolutions: int = _ROLLING["revolutions"],
+    steady_tol: float = _ROLLING["steady_tol"],
+    max_revolutions: int = _ROLLING["max_revolutions"],
+    n_harmonics: int = _ROLLING["n_harmonics"],
+    contact: bool = _ROLLING["with_contact"],
+    n_max: int = _CONTACT["n_max"],
+    window: float = _CONTACT["window"],
+    node_spacing: float = _CONTACT["node_spacing"],
     start: str = "periodic",
 ) -> SimulationResult:
     """Spindle forces of the tire rolling at ``speed_kmh`` (0 < v <= 400 km/h) on a
@@ -492,15 +506,15 @@ def speed_sweep(
     direction: str = "forward",
     machine: Machine | None = None,
     method: str = "time",
-    n_harmonics: int = 10,
+    n_harmonics: int = _ROLLING["n_harmonics"],
     dt: float | None = None,
-    revolutions: int = 2,
-    steady_tol: float = 1e-4,
-    max_revolutions: int = 400,
-    contact: bool = True,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    revolutions: int = _ROLLING["revolutions"],
+    steady_tol: float = _ROLLING["steady_tol"],
+    max_revolutions: int = _ROLLING["max_revolutions"],
+    contact: bool = _ROLLING["with_contact"],
+    n_max: int = _CONTACT["n_max"],
+    window: float = _CONTACT["window"],
+    node_spacing: float = _CONTACT["node_spacing"],
     progress: bool = True,
 ) -> pd.DataFrame:
     """One row per speed (and per case, when ``cases`` maps names to :class:`Case`; a
@@ -557,28 +571,12 @@ def speed_sweep(
         window,
         node_spacing,
     )
-    del opts  # validated here so that a typo fails before the first speed
     rows = []
     for speed in tqdm(speeds, desc="speed sweep", unit="speed", disable=not progress):
         results: list[Any]
         if method == "time":
             try:
-                results = simulate_cases(
-                    tire,
-                    speed,
-                    list(named.values()),
-                    load=load,
-                    **mach,
-                    dt=dt,
-                    revolutions=revolutions,
-                    steady_tol=steady_tol,
-                    max_revolutions=max_revolutions,
-                    n_harmonics=n_harmonics,
-                    contact=contact,
-                    n_max=n_max,
-                    window=window,
-                    node_spacing=node_spacing,
-                )
+                results = _run_cases(tire, speed, list(named.values()), load, mach, opts)
             except (ParameterError, ConvergenceError) as e:
                 results = [e] * len(named)
         else:
@@ -650,9 +648,9 @@ def static_state(
     drum_radius: float | None = None,
     direction: str = "forward",
     machine: Machine | None = None,
-    n_max: int = 100,
-    window: float = 0.4,
-    node_spacing: float = 0.002,
+    n_max: int = _CONTACT["n_max"],
+    window: float = _CONTACT["window"],
+    node_spacing: float = _CONTACT["node_spacing"],
 ) -> StaticState:
     """The coupled static state of the uniform tire on the fixed spindle (SPEC §5
     setup) at ``load`` (N) and ``speed_kmh`` (0..400 km/h): spindle height
@@ -728,7 +726,7 @@ def steady_harmonics(
     rim_runout: Runout | None = None,
     mounting_angle: float = 0.0,
     mounting_angle_deg: float | None = None,
-    n_harmonics: int = 10,
+    n_harmonics: int = _ROLLING["n_harmonics"],
     drum_radius: float | None = None,
     direction: str = "forward",
     machine: Machine | None = None,

@@ -9,8 +9,11 @@ instead of being guessed.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
+from . import _tirering
 from .errors import parameter_error, require_int, require_real
 
 #: m/s per km/h.
@@ -65,24 +68,37 @@ def length_hint(value: float) -> str:
 
 
 # ---------------------------------------------------------------- size bounds (SPEC §8)
-# Checked in Python before the core allocates anything.
+# The core's (``rust/tirering-core/src/limits.rs``, exported as ``_tirering.LIMITS``),
+# checked in Python before the core allocates anything.
 
+#: The core's size bounds by their constant names (``MIN_N_MAX``, ``MAX_STEPS`` ...).
+LIMITS: Mapping[str, Any] = MappingProxyType(dict(_tirering.LIMITS))
 #: Modes of the kernel and the contact (a frequency listing may start at 0).
-N_MAX_KERNEL = (8, 2000)
-N_MAX_LISTING = (0, 2000)
+N_MAX_KERNEL = (LIMITS["MIN_N_MAX"], LIMITS["MAX_N_MAX"])
+N_MAX_LISTING = (0, LIMITS["MAX_N_LISTING"])
 #: Arc length R dphi between contact nodes (m).
-NODE_SPACING = (1e-4, 5e-3)
+NODE_SPACING = (LIMITS["MIN_NODE_SPACING"], LIMITS["MAX_NODE_SPACING"])
 #: Largest half-width of the contact window (rad).
 WINDOW_MAX = math.pi / 2
 #: Harmonic orders reported.
-HARMONICS = (1, 50)
+HARMONICS = (1, LIMITS["MAX_HARMONICS"])
 #: Smallest time step (s) and most time steps of one call.
-DT_MIN = 1e-7
-MAX_STEPS = 10**7
+DT_MIN = LIMITS["MIN_DT"]
+MAX_STEPS = LIMITS["MAX_STEPS"]
 #: Most Newton iterations of one contact solve.
-MAX_ITERATIONS = 10_000
+MAX_ITERATIONS = LIMITS["MAX_ITERATIONS"]
 #: Most revolutions of one rolling run (transient and analysed).
-MAX_REVOLUTIONS = 100_000
+MAX_REVOLUTIONS = LIMITS["MAX_REVOLUTIONS"]
+
+# ---------------------------------------------------------------- option defaults
+#: Defaults of the contact options (window, node_spacing, n_max, tread_moment, tol,
+#: max_iterations, method, drum_radius, direction), from the core's
+#: ``ContactOptions::default()``.
+CONTACT_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_tirering.CONTACT_DEFAULTS))
+#: Defaults of the time-stepping options (dt, revolutions, steady_tol,
+#: max_revolutions, n_harmonics, with_contact, periodic_start), from the core's
+#: ``RollingOptions::default()``.
+ROLLING_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_tirering.ROLLING_DEFAULTS))
 
 
 def n_max(value: Any, bounds: tuple[int, int] = N_MAX_KERNEL, name: str = "n_max") -> int:
@@ -97,7 +113,7 @@ def window(value: Any) -> float:
 
 
 def node_spacing(value: Any) -> float:
-    """Largest arc length between contact nodes (m), 1e-4..5e-3."""
+    """Largest arc length between contact nodes (m), within :data:`NODE_SPACING`."""
     lo, hi = NODE_SPACING
     return require_real(
         "node_spacing", value, f"{lo:g} <= node_spacing <= {hi:g} m", lambda v: lo <= v <= hi
@@ -105,7 +121,7 @@ def node_spacing(value: Any) -> float:
 
 
 def n_harmonics(value: Any) -> int:
-    """Number of harmonic orders reported, 1..50."""
+    """Number of harmonic orders reported, within :data:`HARMONICS`."""
     lo, hi = HARMONICS
     return require_int("n_harmonics", value, f"an integer {lo}..{hi}", lambda v: lo <= v <= hi)
 

@@ -4,23 +4,25 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, detached, machine};
+use crate::convert::{Options, Out, detached};
 use crate::error::{IntoPyResult, to_pyerr};
 use crate::tire::tire_from_py;
 use nalgebra::Vector3;
 use tirering_core::Error;
-use tirering_core::contact::{self, ContactOptions, Control, Method, Road, RollingRadius, Speed};
+use tirering_core::contact::{self, ContactOptions, Control, Road, RollingRadius, Speed};
 use tirering_core::machine::Machine;
 
-/// Solve the flat-road contact of the standalone ring (rim fixed, modes n >= 0).
+/// Solve the contact of the standalone ring (rim fixed, modes n >= 0) with the flat
+/// road or a drum.
 ///
 /// Exactly one of `load` (N) and `loaded_radius` (m); at most one of `omega` (rad/s)
 /// and `speed` (m/s, omega = V/R_e as a fixed point). `effective_radius` prescribes
-/// R_e instead of solving it. Returns a dict of numpy arrays and scalars.
+/// R_e instead of solving it. `**options` are the contact keywords of
+/// `CONTACT_DEFAULTS` (a keyword set to None keeps its default). Returns a dict of
+/// numpy arrays and scalars.
 #[pyfunction]
 #[pyo3(signature = (tire, *, load=None, loaded_radius=None, omega=None, speed=None,
-    effective_radius=None, window=0.4, node_spacing=0.002, n_max=100, tread_moment=true,
-    tol=1e-10, max_iterations=50, method="newton", drum_radius=None, direction="forward"))]
+    effective_radius=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_contact<'py>(
     py: Python<'py>,
@@ -30,17 +32,12 @@ pub fn solve_contact<'py>(
     omega: Option<f64>,
     speed: Option<f64>,
     effective_radius: Option<f64>,
-    window: f64,
-    node_spacing: f64,
-    n_max: usize,
-    tread_moment: bool,
-    tol: f64,
-    max_iterations: usize,
-    method: &str,
-    drum_radius: Option<f64>,
-    direction: &str,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact()?;
+    kw.finish()?;
     let control = match (load, loaded_radius) {
         (Some(l), None) => Control::Load(l),
         (None, Some(r)) => Control::LoadedRadius(r),
@@ -69,27 +66,6 @@ pub fn solve_contact<'py>(
         }
     };
     let rolling = effective_radius.map_or(RollingRadius::Solve, RollingRadius::Given);
-    let method = match method {
-        "newton" => Method::Newton,
-        "substitution" => Method::Substitution,
-        other => {
-            return Err(to_pyerr(Error::choice(
-                "method",
-                other,
-                "'newton' or 'substitution'",
-            )));
-        }
-    };
-    let opts = ContactOptions {
-        window,
-        node_spacing,
-        n_max,
-        tread_moment,
-        tol,
-        max_iterations,
-        method,
-        machine: machine(drum_radius, direction)?,
-    };
     let s = detached(py, || {
         contact::solve_contact(&t, control, rolling, speed, &opts)
     })?;
@@ -132,10 +108,12 @@ type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 /// The tread law alone (SPEC §4, §10): tread height `u_s` and tip shear `v_s` at the
 /// angles `phi` for tips stuck to the road (`drum_radius` None) or the drum at
 /// `loaded_radius` below the ring centre with rolling radius `effective_radius`, for
-/// ring displacements `u_b`, `v_b`, `beta` (zero if not given).
+/// ring displacements `u_b`, `v_b`, `beta` (zero if not given). Of the contact
+/// keywords (`**options`) only `drum_radius` and `window` (which bounds the drum
+/// radius) are read.
 #[pyfunction]
-#[pyo3(signature = (tire, phi, loaded_radius, effective_radius, *, drum_radius=None,
-    u_b=None, v_b=None, beta=None, window=0.4))]
+#[pyo3(signature = (tire, phi, loaded_radius, effective_radius, *, u_b=None, v_b=None,
+    beta=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn tread_kinematics<'py>(
     py: Python<'py>,
@@ -143,13 +121,16 @@ pub fn tread_kinematics<'py>(
     phi: PyReadonlyArray1<'py, f64>,
     loaded_radius: f64,
     effective_radius: f64,
-    drum_radius: Option<f64>,
     u_b: Option<PyReadonlyArray1<'py, f64>>,
     v_b: Option<PyReadonlyArray1<'py, f64>>,
     beta: Option<PyReadonlyArray1<'py, f64>>,
-    window: f64,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<ArrayPair<'py>> {
     let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact_only(&["drum_radius", "window"])?;
+    kw.finish()?;
+    let (window, drum_radius) = (opts.window, opts.machine.drum_radius);
     let phi = phi.as_slice()?;
     let n = phi.len();
     let column = |a: &Option<PyReadonlyArray1<'py, f64>>, name: &str| -> PyResult<Vec<f64>> {
@@ -196,10 +177,11 @@ pub fn tread_kinematics<'py>(
 }
 
 /// The smallest drum radius the model accepts for `tire` and the node window
-/// half-width `window` (rad): 2 (R + h0) window / pi (m).
+/// half-width `window` (rad; None: the contact default): 2 (R + h0) window / pi (m).
 #[pyfunction]
-#[pyo3(signature = (tire, window=0.4))]
-pub fn min_drum_radius(tire: &Bound<'_, PyAny>, window: f64) -> PyResult<f64> {
+#[pyo3(signature = (tire, window=None))]
+pub fn min_drum_radius(tire: &Bound<'_, PyAny>, window: Option<f64>) -> PyResult<f64> {
     let t = tire_from_py(tire)?;
+    let window = window.unwrap_or(ContactOptions::default().window);
     Ok(Machine::min_drum_radius(&t, window))
 }

@@ -47,5 +47,8 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linear::_model_cache_len, m)?)?;
     m.add("MODEL_CACHE_SIZE", linear::MODEL_CACHE_SIZE)?;
     m.add("TIRE_FIELDS", tire::field_table())?;
+    m.add("CONTACT_DEFAULTS", convert::contact_defaults(py)?)?;
+    m.add("ROLLING_DEFAULTS", convert::rolling_defaults(py)?)?;
+    m.add("LIMITS", convert::limits(py)?)?;
     Ok(())
 }

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, contact_options, detached};
+use crate::convert::{Options, Out, detached};
 use crate::rolling::case_from_dict;
 use crate::tire::tire_from_py;
 use tirering_core::Tire;
@@ -118,41 +118,25 @@ pub fn linear_models(
 }
 
 /// Spindle-force harmonics of one case by the linearised frequency-domain model
-/// (SPEC-consistent with `simulate_cases`): returns (setup dict, result dict) with
-/// fz/fx/my _mean, _amplitude, _phase and peak_to_peak [fx, fz, my].
+/// (SPEC-consistent with `simulate_cases`): returns a dict with fz/fx/my _mean,
+/// _amplitude, _phase and peak_to_peak [fx, fz, my]. `**options` are the contact
+/// keywords of `CONTACT_DEFAULTS` and `n_harmonics` of `ROLLING_DEFAULTS`.
 #[pyfunction]
-#[pyo3(signature = (tire, load, speed, case, *, n_harmonics=10, window=0.4,
-    node_spacing=0.002, n_max=100, tread_moment=true, tol=1e-10, max_iterations=50,
-    drum_radius=None, direction="forward"))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (tire, load, speed, case, **options))]
 pub fn linear_response<'py>(
     py: Python<'py>,
     tire: &Bound<'py, PyAny>,
     load: f64,
     speed: f64,
     case: &Bound<'py, PyDict>,
-    n_harmonics: usize,
-    window: f64,
-    node_spacing: f64,
-    n_max: usize,
-    tread_moment: bool,
-    tol: f64,
-    max_iterations: usize,
-    drum_radius: Option<f64>,
-    direction: &str,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact()?;
+    let n_harmonics = kw.n_harmonics()?;
+    kw.finish()?;
     let nu = case_from_dict(case)?;
-    let opts = contact_options(
-        window,
-        node_spacing,
-        n_max,
-        tread_moment,
-        tol,
-        max_iterations,
-        drum_radius,
-        direction,
-    )?;
     let r = detached(py, || -> tirering_core::Result<_> {
         t.validate()?;
         tirering_core::error::size_in(

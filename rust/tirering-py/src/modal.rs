@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Out, detached, matrix, matrix3};
+use crate::convert::{Options, Out, detached, matrix, matrix3};
 use crate::error::IntoPyResult;
 use crate::tire::tire_from_py;
 use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
@@ -72,20 +72,24 @@ pub fn modal_block<'py>(
 /// Node angles and a dense matrix, as numpy arrays.
 type AnglesAndMatrix<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// The dense 3N x 3N flexibility matrix on the default window grid, node-major
-/// ([u_0, v_0, beta_0, u_1, ...]); returns (phi, T).
+/// The dense 3N x 3N flexibility matrix on the window grid, node-major
+/// ([u_0, v_0, beta_0, u_1, ...]) for modes n_min..=n_max; returns (phi, T). Of the
+/// contact keywords (`**options`, defaults in `CONTACT_DEFAULTS`) `n_max`, `window`
+/// and `node_spacing` are read.
 #[pyfunction]
-#[pyo3(signature = (tire, omega, n_min=0, n_max=100, window=0.4, node_spacing=0.002))]
+#[pyo3(signature = (tire, omega, n_min=0, **options))]
 pub fn flexibility_matrix<'py>(
     py: Python<'py>,
     tire: &Bound<'py, PyAny>,
     omega: f64,
     n_min: usize,
-    n_max: usize,
-    window: f64,
-    node_spacing: f64,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<AnglesAndMatrix<'py>> {
     let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let o = kw.contact_only(&["n_max", "window", "node_spacing"])?;
+    kw.finish()?;
+    let (n_max, window, node_spacing) = (o.n_max, o.window, o.node_spacing);
     let (phi, dense) = detached(py, || -> tirering_core::Result<_> {
         t.validate()?;
         let grid = Grid::window(window, node_spacing, t.r)?;

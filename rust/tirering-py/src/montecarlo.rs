@@ -4,7 +4,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Out, contact_options, detached};
+use crate::convert::{Options, Out, detached};
 use crate::error::{IntoPyResult, to_pyerr};
 use crate::linear::linear_models;
 use crate::tire::tire_from_py;
@@ -88,10 +88,11 @@ fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
 /// (n), error[s] (list of str or None) and, for the failed samples, the structured
 /// reason: error_kind[s] (core variant name) and error_parameter[s] (the parameter
 /// at fault, where there is one).
+/// `**options` are the contact keywords of `CONTACT_DEFAULTS` and `n_harmonics` of
+/// `ROLLING_DEFAULTS`.
 #[pyfunction]
 #[pyo3(signature = (tire, load, speeds, study, seed, start, stop, *, threads=None,
-    n_harmonics=10, method="linear", window=0.4, node_spacing=0.002, n_max=100,
-    tread_moment=true, tol=1e-10, max_iterations=50, drum_radius=None, direction="forward"))]
+    method="linear", **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn montecarlo_batch<'py>(
     py: Python<'py>,
@@ -103,17 +104,13 @@ pub fn montecarlo_batch<'py>(
     start: u64,
     stop: u64,
     threads: Option<usize>,
-    n_harmonics: usize,
     method: &str,
-    window: f64,
-    node_spacing: f64,
-    n_max: usize,
-    tread_moment: bool,
-    tol: f64,
-    max_iterations: usize,
-    drum_radius: Option<f64>,
-    direction: &str,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact()?;
+    let n_harmonics = kw.n_harmonics()?;
+    kw.finish()?;
     let t = tire_from_py(tire)?;
     let st = study_from(study)?;
     let (time_stepping, first_order) = match method {
@@ -129,16 +126,6 @@ pub fn montecarlo_batch<'py>(
         }
     };
     montecarlo::check_batch(start, stop, &speeds, threads).py()?;
-    let opts = contact_options(
-        window,
-        node_spacing,
-        n_max,
-        tread_moment,
-        tol,
-        max_iterations,
-        drum_radius,
-        direction,
-    )?;
     let run = || -> tirering_core::Result<(Vec<String>, Vec<montecarlo::SampleResult>)> {
         t.validate()?;
         st.validate(n_harmonics)?;

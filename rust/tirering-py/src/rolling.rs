@@ -5,11 +5,11 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Out, contact_options, detached, matrix3};
+use crate::convert::{Options, Out, detached, matrix3};
 use crate::error::{self, IntoPyResult};
 use crate::tire::tire_from_py;
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
-use tirering_core::rolling::{self, RollingOptions, Setup, Simulation, Start};
+use tirering_core::rolling::{self, Setup, Simulation};
 
 /// Cosine and sine coefficient arrays.
 type CosSin<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
@@ -130,35 +130,20 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
 /// Coupled static state of the uniform tire at speed `speed` (m/s, may be 0) for
 /// `load` (N): spindle height, R_e, omega, static belt state, contact Jacobian, and the
 /// tangent vertical stiffness at the fixed spindle (N/m).
+/// `**options` are the contact keywords of `CONTACT_DEFAULTS`.
 #[pyfunction]
-#[pyo3(signature = (tire, load, speed, *, window=0.4, node_spacing=0.002, n_max=100,
-    tread_moment=true, tol=1e-10, max_iterations=50, drum_radius=None, direction="forward"))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (tire, load, speed, **options))]
 pub fn rolling_setup<'py>(
     py: Python<'py>,
     tire: &Bound<'py, PyAny>,
     load: f64,
     speed: f64,
-    window: f64,
-    node_spacing: f64,
-    n_max: usize,
-    tread_moment: bool,
-    tol: f64,
-    max_iterations: usize,
-    drum_radius: Option<f64>,
-    direction: &str,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let t = tire_from_py(tire)?;
-    let opts = contact_options(
-        window,
-        node_spacing,
-        n_max,
-        tread_moment,
-        tol,
-        max_iterations,
-        drum_radius,
-        direction,
-    )?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact()?;
+    kw.finish()?;
     let (setup, kt) = detached(py, || -> tirering_core::Result<_> {
         let s = Setup::new(&t, load, speed, &opts)?;
         let kt = s.tangent_vertical_stiffness()?;
@@ -176,64 +161,28 @@ pub fn rolling_setup<'py>(
 }
 
 /// Simulate non-uniformity cases (a list of dicts) on one coupled setup at `speed`
-/// (m/s), in parallel. Returns (setup dict, list of result dicts); a failed case is
-/// `{"ok": False, "error": class name, "message": ...}` and the others are kept.
+/// (m/s), in parallel. `**options` are the keywords of `CONTACT_DEFAULTS` and
+/// `ROLLING_DEFAULTS` (a keyword set to None keeps its default). Returns (setup dict,
+/// list of result dicts); a failed case is `{"ok": False, "error": class name,
+/// "message": ...}` and the others are kept.
 #[pyfunction]
-#[pyo3(signature = (tire, load, speed, cases, *, dt=None, revolutions=2, steady_tol=1e-4,
-    max_revolutions=400, n_harmonics=10, with_contact=true, window=0.4, node_spacing=0.002,
-    n_max=100, tread_moment=true, tol=1e-10, max_iterations=50, periodic_start=true,
-    drum_radius=None, direction="forward"))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (tire, load, speed, cases, **options))]
 pub fn simulate_cases<'py>(
     py: Python<'py>,
     tire: &Bound<'py, PyAny>,
     load: f64,
     speed: f64,
     cases: &Bound<'py, PyList>,
-    dt: Option<f64>,
-    revolutions: usize,
-    steady_tol: f64,
-    max_revolutions: usize,
-    n_harmonics: usize,
-    with_contact: bool,
-    window: f64,
-    node_spacing: f64,
-    n_max: usize,
-    tread_moment: bool,
-    tol: f64,
-    max_iterations: usize,
-    periodic_start: bool,
-    drum_radius: Option<f64>,
-    direction: &str,
+    options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyList>)> {
     let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.rolling()?;
+    kw.finish()?;
     let nus = cases
         .iter()
         .map(|c| case_from_dict(c.cast::<PyDict>()?))
         .collect::<PyResult<Vec<_>>>()?;
-    let opts = RollingOptions {
-        contact: contact_options(
-            window,
-            node_spacing,
-            n_max,
-            tread_moment,
-            tol,
-            max_iterations,
-            drum_radius,
-            direction,
-        )?,
-        dt,
-        analyse_revolutions: revolutions,
-        steady_tol,
-        max_revolutions,
-        n_harmonics,
-        with_contact,
-        start: if periodic_start {
-            Start::Periodic
-        } else {
-            Start::Static
-        },
-    };
     let (setup, results) = detached(py, || -> tirering_core::Result<_> {
         // options wrong for every case raise at once
         opts.validate()?;
