@@ -21,7 +21,7 @@ use nalgebra::{Complex, Matrix3, Vector3};
 
 use crate::contact::{ContactState, Control, Prepared, RollingRadius, TipShift, solve_prepared};
 use crate::error::{Error, Result};
-use crate::nonuniformity::NonUniformity;
+use crate::nonuniformity::{NonUniformity, tread_normal_spring, tread_thickness, unbalance_phasor};
 use crate::rigid_ring::RigidRing;
 use crate::setup::Setup;
 use crate::uniformity::Harmonic;
@@ -80,6 +80,24 @@ pub struct LinearResponse {
 }
 
 impl LinearModel {
+    /// The model of `setup`'s static state with these per-order sensitivities.
+    fn of_setup(
+        setup: &Setup,
+        runout: Vec<(Vector3<f64>, Vector3<f64>)>,
+        stiffness: Vec<(Vector3<f64>, Vector3<f64>)>,
+    ) -> LinearModel {
+        LinearModel {
+            omega: setup.omega,
+            effective_radius: setup.effective_radius,
+            mean_force: setup.contact_force,
+            q0: setup.q0,
+            jacobian: setup.jacobian,
+            runout,
+            stiffness,
+            tire: setup.tire,
+        }
+    }
+
     /// Build the sensitivities for orders 0..=n_orders by implicit differentiation of
     /// the setup's converged contact: the derivative of the contact force with respect
     /// to the tread thickness and relative stiffness at every node (one factorisation,
@@ -120,25 +138,14 @@ impl LinearModel {
         let stiffness = (0..=n_orders)
             .map(|k| pattern(&sens.stiffness, k))
             .collect();
-        Ok(LinearModel {
-            omega: setup.omega,
-            effective_radius: setup.effective_radius,
-            mean_force: setup.contact_force,
-            q0: setup.q0,
-            jacobian: setup.jacobian,
-            runout,
-            stiffness,
-            tire,
-        })
+        Ok(LinearModel::of_setup(setup, runout, stiffness))
     }
 
     /// The same sensitivities by central differences (step 1e-6 m for run-out, 1e-5
     /// for relative stiffness) of static contact solves with each whole pattern
     /// imposed: the independent reference of [`LinearModel::new`] (tests).
     pub fn by_central_differences(setup: &Setup, n_orders: usize) -> Result<LinearModel> {
-        if n_orders == 0 {
-            return Err(Error::invalid("n_harmonics", 0.0, ">= 1"));
-        }
+        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_ORDERS)?;
         let tire = setup.tire;
         let grid = setup.prepared.grid;
         let d = setup.loaded_radius + setup.q0[1];
@@ -174,9 +181,10 @@ impl LinearModel {
                         let mut p = setup.prepared.clone();
                         for (j, v) in pattern.iter().enumerate() {
                             if input == 0 {
-                                p.tread.h_local[j] = tire.h0 + sign * step * v;
+                                p.tread.h_local[j] = tread_thickness(tire.h0, sign * step * v);
                             } else {
-                                p.tread.k_n[j] = tire.k_tread_n * ds * (1.0 + sign * step * v);
+                                p.tread.k_n[j] =
+                                    tread_normal_spring(tire.k_tread_n, ds, sign * step * v);
                             }
                         }
                         f[i] = force(&p, &mut setup.state.clone())?;
@@ -187,16 +195,7 @@ impl LinearModel {
             runout.push((sens[0][0], sens[0][1]));
             stiffness.push((sens[1][0], sens[1][1]));
         }
-        Ok(LinearModel {
-            omega: setup.omega,
-            effective_radius: setup.effective_radius,
-            mean_force: setup.contact_force,
-            q0: setup.q0,
-            jacobian: setup.jacobian,
-            runout,
-            stiffness,
-            tire,
-        })
+        Ok(LinearModel::of_setup(setup, runout, stiffness))
     }
 
     /// `self + a * other` for every numeric sensitivity (omega, R_e, the static state,
@@ -223,14 +222,10 @@ impl LinearModel {
         self.runout.len() - 1
     }
 
-    /// The unbalance force on the belt as phasors (order 1, model axes): m_a r w^2
-    /// (sin(theta_a + sigma psi), -cos(theta_a + sigma psi)) = Re[(-i sigma e, -e) e^{i psi}]
-    /// with e = m_a r w^2 e^{i sigma theta_a}, sigma = -1 in reverse.
+    /// The unbalance force on the belt as phasors (order 1, model axes; sigma = -1 in
+    /// reverse): [`unbalance_phasor`] at this model's spin speed.
     fn unbalance_phasor(&self, m_a: f64, theta_a: f64, r_ua: f64) -> Vector3<C64> {
-        let sigma = self.omega.signum();
-        let w = self.omega.abs();
-        let e = C64::from_polar(m_a * r_ua * w * w, sigma * theta_a);
-        Vector3::new(C64::new(0.0, -sigma) * e, -e, C64::new(0.0, 0.0))
+        unbalance_phasor(m_a, r_ua, self.omega, theta_a)
     }
 
     /// The belt's steady periodic motion for one set of non-uniformities (first order
@@ -241,10 +236,7 @@ impl LinearModel {
         // theta = phi + psi and the unbalance at theta_a - psi (psi = |omega| t)
         let sigma = self.omega.signum();
         let w = self.omega.abs();
-        let (m_a, theta_a, r_ua) = match &nu.unbalance {
-            Some(u) => (u.mass, u.angle, u.radius.unwrap_or(self.effective_radius)),
-            None => (0.0, 0.0, self.effective_radius),
-        };
+        let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
         let ring = RigidRing::new(&self.tire, m_a, r_ua);
         let runout = nu.assembly_runout();
         let kmat = Matrix3::from_diagonal(&ring.stiffness);
@@ -300,10 +292,7 @@ impl LinearModel {
     pub fn response(&self, nu: &NonUniformity) -> Result<LinearResponse> {
         let belt = self.belt_response(nu)?;
         let w = self.omega.abs();
-        let (m_a, theta_a, r_ua) = match &nu.unbalance {
-            Some(u) => (u.mass, u.angle, u.radius.unwrap_or(self.effective_radius)),
-            None => (0.0, 0.0, self.effective_radius),
-        };
+        let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
         let ring = RigidRing::new(&self.tire, m_a, r_ua);
         let spindle: Vec<Vector3<C64>> = belt
             .phasors

@@ -8,6 +8,8 @@
 
 use std::f64::consts::PI;
 
+use nalgebra::{Complex, Vector3};
+
 use crate::error::{Error, Result, finite, non_negative};
 
 /// A real Fourier series `sum_k cos[k] cos(k x) + sin[k] sin(k x)`, k = 0..len.
@@ -233,11 +235,58 @@ impl NonUniformity {
         Ok(())
     }
 
+    /// The unbalance as `(m_a, theta_a, R_ua)`, the radius defaulting to
+    /// `effective_radius` (the nominal R_e of the run); no unbalance is a zero mass.
+    pub fn unbalance_terms(&self, effective_radius: f64) -> (f64, f64, f64) {
+        match &self.unbalance {
+            Some(u) => (u.mass, u.angle, u.radius.unwrap_or(effective_radius)),
+            None => (0.0, 0.0, effective_radius),
+        }
+    }
+
     /// The assembly run-out y(theta) + y_rim(theta + theta_m) as one series in theta.
     pub fn assembly_runout(&self) -> Fourier {
         self.runout
             .add(&self.rim_runout.shifted(self.mounting_angle))
     }
+}
+
+/// Local tread thickness over a run-out `y` (m) of the tread: `h_local = h0 + y`
+/// (SPEC §6; the assembly run-out of tread and rim enters as tread thickness).
+pub fn tread_thickness(h0: f64, y: f64) -> f64 {
+    h0 + y
+}
+
+/// Normal tread spring of a node of arc length `ds` (m) over a relative stiffness
+/// variation `e`: `k_n = k'_E ds (1 + e)` (SPEC §6), `k_tread_n` = k'_E (N/m^2).
+pub fn tread_normal_spring(k_tread_n: f64, ds: f64, e: f64) -> f64 {
+    k_tread_n * ds * (1.0 + e)
+}
+
+/// Magnitude `m_a r omega^2` (N) of the centrifugal force of a mass `mass` (kg) at
+/// radius `radius` (m) spinning at `omega` (rad/s, either sign).
+pub fn unbalance_amplitude(mass: f64, radius: f64, omega: f64) -> f64 {
+    mass * radius * omega * omega
+}
+
+/// Force of an unbalance mass on the belt, model axes `[x, z, theta]`, when its
+/// material point has turned to the angle `angle` (rad; `theta_a + sigma psi` for a
+/// mass at theta_a, sigma = -1 in reverse, with the belt rotation added in the time
+/// loop): `m_a r omega^2 (sin angle, -cos angle, 0)` (SPEC §6). A counterbalance at
+/// theta_a + pi with `m_c R_c = m_a R_ua` puts the opposite force on the rim.
+pub fn unbalance_force(mass: f64, radius: f64, omega: f64, angle: f64) -> Vector3<f64> {
+    let (s, c) = angle.sin_cos();
+    let a = unbalance_amplitude(mass, radius, omega);
+    Vector3::new(a * s, -a * c, 0.0)
+}
+
+/// [`unbalance_force`] as the order-1 phasor of the steady state (model axes): with
+/// `psi = |omega| t` and `angle = theta_a + sigma psi`, the force is
+/// `Re[F e^{i psi}]`, `F = (-i sigma E, -E, 0)`, `E = m_a r omega^2 e^{i sigma theta_a}`.
+pub fn unbalance_phasor(mass: f64, radius: f64, omega: f64, theta_a: f64) -> Vector3<Complex<f64>> {
+    let sigma = omega.signum();
+    let e = Complex::from_polar(unbalance_amplitude(mass, radius, omega), sigma * theta_a);
+    Vector3::new(Complex::new(0.0, -sigma) * e, -e, Complex::new(0.0, 0.0))
 }
 
 #[cfg(test)]
@@ -281,6 +330,21 @@ mod tests {
         let g = f.shifted(0.7);
         for x in [0.0, 1.0, 2.5] {
             assert_relative_eq!(g.eval(x), f.eval(x + 0.7), epsilon = 1e-14);
+        }
+    }
+
+    #[test]
+    fn unbalance_phasor_is_the_time_form() {
+        for omega in [37.0, -52.0] {
+            let sigma = f64::signum(omega);
+            for psi in [0.0, 0.7, 2.9, 5.1] {
+                let f = unbalance_force(0.03, 0.31, omega, 1.1 + sigma * psi);
+                let p = unbalance_phasor(0.03, 0.31, omega, 1.1);
+                let rot = Complex::from_polar(1.0, psi);
+                for r in 0..3 {
+                    assert_relative_eq!((p[r] * rot).re, f[r], epsilon = 1e-12);
+                }
+            }
         }
     }
 }

@@ -15,7 +15,9 @@ use nalgebra::{Matrix3, Vector3};
 use crate::contact::{BandSolver, ContactOptions, ContactProblem, Road, Tread};
 use crate::error::{Error, Result, size_in};
 use crate::limits::{MAX_HARMONICS, MAX_REVOLUTIONS, MAX_STEPS, MIN_DT};
-use crate::nonuniformity::{Fourier, NonUniformity};
+use crate::nonuniformity::{
+    Fourier, NonUniformity, tread_normal_spring, tread_thickness, unbalance_force,
+};
 use crate::rigid_ring::{Newmark, RigidRing, RingState};
 pub use crate::setup::Setup;
 use crate::uniformity::{Harmonic, harmonics, peak_to_peak};
@@ -234,10 +236,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     }
     let tire = &setup.tire;
     let omega = setup.omega;
-    let (m_a, theta_a, r_ua) = match &nu.unbalance {
-        Some(u) => (u.mass, u.angle, u.radius.unwrap_or(setup.effective_radius)),
-        None => (0.0, 0.0, setup.effective_radius),
-    };
+    let (m_a, theta_a, r_ua) = nu.unbalance_terms(setup.effective_radius);
     let ring = RigidRing::new(tire, m_a, r_ua);
     let jac = if opts.with_contact {
         setup.jacobian
@@ -297,26 +296,22 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         if !runout_zero {
             runout.eval_grid(theta0, grid.dphi, &mut scratch);
             for (h, y) in tread.h_local.iter_mut().zip(&scratch) {
-                *h = tire.h0 + y;
+                *h = tread_thickness(tire.h0, *y);
             }
         }
         if !stiff_zero {
             stiff.eval_grid(theta0, grid.dphi, &mut scratch);
             for (k, e) in tread.k_n.iter_mut().zip(&scratch) {
-                *k = tire.k_tread_n * ds * (1.0 + e);
+                *k = tread_normal_spring(tire.k_tread_n, ds, *e);
             }
         }
     };
     let f_unbalance = |t: f64, theta_b: f64| -> Vector3<f64> {
-        let (s, c) = (theta_a + omega * t + theta_b).sin_cos();
-        let a = m_a * r_ua * omega * omega;
-        Vector3::new(a * s, -a * c, 0.0)
+        unbalance_force(m_a, r_ua, omega, theta_a + omega * t + theta_b)
     };
     let f_counter = |t: f64| -> Vector3<f64> {
         if nu.counterbalance {
-            let (s, c) = (theta_a + omega * t).sin_cos();
-            let a = m_a * r_ua * omega * omega;
-            Vector3::new(-a * s, a * c, 0.0)
+            -unbalance_force(m_a, r_ua, omega, theta_a + omega * t)
         } else {
             Vector3::zeros()
         }

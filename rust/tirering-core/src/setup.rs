@@ -138,9 +138,7 @@ impl Setup {
             prepared.set_speed(tire, omega, 2, opts.n_max)?;
         }
         let problem = prepared.problem(tire.r);
-        let bottomed = (0..problem.grid.len)
-            .any(|j| state.active[j] && problem.kinematics(&road, j, &state.u[j]).0 <= 0.0);
-        if !converged || bottomed || problem.edges(&road, &state).is_none() {
+        if !converged || !problem.is_clean(&road, &state) {
             return Ok(None);
         }
         let Some(sens) = problem.sensitivities(&road, &state) else {

@@ -1,10 +1,11 @@
 //! The chord-Newton band solver of the time loop (SPEC §5): unknowns are the nodal
 //! forces on a band of nodes around the contact, with the inverse Jacobian kept across
-//! steps.
+//! steps. Its active set moves by the same update and cycle guard as every contact
+//! iteration ([`ActiveSetGuard`]).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::newton::{ContactProblem, ContactState};
+use super::newton::{ActiveSetGuard, ContactProblem, ContactState};
 use super::tread::{Road, node_resultant_at};
 use crate::error::{Error, Result};
 use crate::linalg::MatF32;
@@ -109,6 +110,24 @@ impl BandSolver {
         Ok(b)
     }
 
+    /// The current iterate as a full contact state: `U = T Q` at every node for the
+    /// band's nodal forces, and the band's active set (a check against
+    /// [`ContactProblem::solve`] from the same state).
+    pub fn state(&self, problem: &ContactProblem) -> ContactState {
+        let band: Vec<usize> = (self.lo..=self.hi).collect();
+        let q: Vec<Vector3<f64>> = (0..band.len())
+            .map(|i| self.q.fixed_rows::<3>(3 * i).into_owned())
+            .collect();
+        let mut active = vec![false; problem.grid.len];
+        for (i, &a) in self.active.iter().enumerate() {
+            active[self.lo + i] = a;
+        }
+        ContactState {
+            u: problem.displacements(&band, &q),
+            active,
+        }
+    }
+
     fn rebuild(&mut self, problem: &ContactProblem, lo: usize, hi: usize) {
         let (old_lo, old_hi) = (self.lo, self.hi);
         let old_q = std::mem::replace(&mut self.q, DVector::zeros(0));
@@ -171,13 +190,14 @@ impl BandSolver {
         self.history.push((self.q.clone(), self.u.clone()));
     }
 
-    /// Forces, Jacobians and the residual `Q - Q(U)` on the band; returns the global
-    /// indices of the first and last active node.
+    /// Forces, Jacobians and the residual `Q - Q(U)` on the band, on the active set
+    /// `guarded` when given (else the one the contact condition gives); returns the
+    /// global indices of the first and last active node.
     fn evaluate(
         &mut self,
         problem: &ContactProblem,
         road: &Road,
-        frozen: Option<&Vec<bool>>,
+        guarded: Option<&[bool]>,
     ) -> Option<(usize, usize)> {
         let nb = self.hi - self.lo + 1;
         self.force = Vector3::zeros();
@@ -186,7 +206,7 @@ impl BandSolver {
             let u = self.u.fixed_rows::<3>(3 * i).into_owned();
             let f = problem.forces(road, j, &u);
             let qi = self.q.fixed_rows::<3>(3 * i).into_owned();
-            self.active[i] = match frozen {
+            self.active[i] = match guarded {
                 Some(set) => set[i],
                 None => f.u_s < problem.tread.h_local[j],
             };
@@ -244,13 +264,35 @@ impl BandSolver {
         let mut it = 0;
         let mut last_du = f64::INFINITY;
         let mut rebuilds_here = 0;
-        let mut changes = 0;
-        let mut frozen: Option<Vec<bool>> = None;
+        let mut guard: Option<ActiveSetGuard> = None;
         let mut prev_set: Option<Vec<bool>> = None;
         loop {
-            let Some((gf, gl)) = self.evaluate(problem, road, frozen.as_ref()) else {
+            let Some((mut gf, mut gl)) = self.evaluate(problem, road, None) else {
                 return Err(no_contact(road));
             };
+            if let Some(prev) = prev_set.as_ref()
+                && *prev != self.active
+            {
+                // The active-set update and cycle guard of every contact iteration
+                // (a node on the contact boundary, u_s ~ h_local with a vanishing
+                // force, can flip in and out): evaluate again on the guarded set
+                // when it differs from the proposed one.
+                let proposed = self.active.clone();
+                let (lo, u) = (self.lo, &self.u);
+                let update = guard
+                    .get_or_insert_with(|| ActiveSetGuard::new(prev))
+                    .update(prev, proposed, |i| {
+                        problem
+                            .gap(road, lo + i, &u.fixed_rows::<3>(3 * i).into_owned())
+                            .abs()
+                    });
+                if update.next != self.active {
+                    let Some(ends) = self.evaluate(problem, road, Some(&update.next)) else {
+                        return Err(no_contact(road));
+                    };
+                    (gf, gl) = ends;
+                }
+            }
             if gf == 0 || gl == n - 1 {
                 return Err(Error::WindowEdge {
                     name: "window".into(),
@@ -266,6 +308,7 @@ impl BandSolver {
                 let hi = (gl + BAND_MARGIN).min(n - 1);
                 self.rebuild(problem, lo, hi);
                 prev_set = None;
+                guard = None;
                 last_du = f64::INFINITY;
                 continue;
             }
@@ -287,14 +330,6 @@ impl BandSolver {
                 self.since_measured += 1;
                 self.remember();
                 return Ok(self.force);
-            }
-            if prev_set.is_some() && !same_set {
-                changes += 1;
-                if changes >= 4 && frozen.is_none() {
-                    // Cycle guard: a node on the contact boundary (u_s ~ h_local, force
-                    // ~ 0) flips in and out; freeze the set and converge on it.
-                    frozen = Some(self.active.clone());
-                }
             }
             if it >= max_iterations {
                 return Err(Error::NoConvergence {

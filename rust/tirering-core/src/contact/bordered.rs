@@ -35,7 +35,7 @@ use crate::params::Tire;
 
 use super::ContactOptions;
 use super::driver::{ContactSolution, Control, Prepared, RollingRadius, solution_of};
-use super::newton::{ContactProblem, ContactState, max_change};
+use super::newton::{ActiveSetGuard, ContactProblem, ContactState, max_change};
 use super::tread::{NodeForces, Road, TreadSpring, node_forces};
 
 /// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`e` the relative
@@ -386,10 +386,7 @@ impl<'a> ContactProblem<'a> {
             state.u = self.displacements(&nodes, &c.q);
         }
         let mut active = self.active_set(road, &state.u);
-        let mut history: Vec<Vec<bool>> = vec![active.clone()];
-        let mut cycling = false;
-        let mut flips = vec![0u8; n];
-        let mut pinned = vec![false; n];
+        let mut guard = ActiveSetGuard::new(&active);
         let mut last_du = f64::INFINITY;
         let mut factorisations = 0;
         for iteration in 1..=max_iterations {
@@ -526,46 +523,17 @@ impl<'a> ContactProblem<'a> {
                 *cache = None;
             }
             last_du = du;
-            let mut proposed = self.active_set(road, &state.u);
-            for j in 0..n {
-                if proposed[j] != active[j] {
-                    flips[j] += 1;
-                    if flips[j] >= 3 {
-                        pinned[j] = true;
-                    }
-                }
-                if pinned[j] {
-                    proposed[j] = false;
-                }
-            }
-            if proposed == active && du < tol && settled {
+            let update = guard.update(&active, self.active_set(road, &state.u), |j| {
+                self.gap(road, j, &state.u[j]).abs()
+            });
+            if update.held && du < tol && settled {
                 state.active = active;
                 return Ok(BorderedReport {
                     iterations: iteration,
                     factorisations,
                 });
             }
-            if !cycling && proposed != active && history.contains(&proposed) {
-                cycling = true;
-            }
-            active = if cycling && proposed != active {
-                let mut next = active.clone();
-                let worst = (0..n)
-                    .filter(|&j| proposed[j] != active[j])
-                    .max_by(|&a, &b| {
-                        let ga =
-                            (self.kinematics(road, a, &state.u[a]).0 - self.tread.h_local[a]).abs();
-                        let gb =
-                            (self.kinematics(road, b, &state.u[b]).0 - self.tread.h_local[b]).abs();
-                        ga.total_cmp(&gb)
-                    })
-                    .expect("sets differ");
-                next[worst] = proposed[worst];
-                next
-            } else {
-                proposed
-            };
-            history.push(active.clone());
+            active = update.next;
         }
         Err(BorderedFailure)
     }
@@ -706,9 +674,7 @@ fn finish(
     total: usize,
     last: usize,
 ) -> Option<ContactSolution> {
-    let bottomed = (0..problem.grid.len)
-        .any(|j| state.active[j] && problem.kinematics(road, j, &state.u[j]).0 <= 0.0);
-    if bottomed || problem.edges(road, state).is_none() {
+    if !problem.is_clean(road, state) {
         return None;
     }
     Some(solution_of(problem, road, state, omega, tire, total, last))

@@ -275,11 +275,8 @@ impl<'a> Driver<'a> {
             }
         }
         check(state, &road)?;
-        // Bottoming out: compression reaches the local tread thickness.
-        for j in 0..problem.grid.len {
-            if state.active[j] && problem.kinematics(&road, j, &state.u[j]).0 <= 0.0 {
-                return Err(EvalFailure::BottomOut);
-            }
+        if problem.bottomed(&road, state) {
+            return Err(EvalFailure::BottomOut);
         }
         Ok(road)
     }

@@ -13,7 +13,9 @@
 //!   ([`Road::tip`]), its kinematics, node forces and their Jacobian, the resultant on
 //!   the ring; the [`Tread`], [`Road`] and [`TipShift`] types.
 //! - [`newton`]: the standalone re-linearised Newton / active-set solve of one
-//!   contact problem ([`ContactProblem::solve`]).
+//!   contact problem ([`ContactProblem::solve`]), and the active-set update with its
+//!   cycle guard that every contact iteration shares ([`ActiveSetGuard`]: Newton, the
+//!   bordered solve, the band solver).
 //! - [`band`]: the chord-Newton band solver of the time loop ([`BandSolver`]).
 //! - [`bordered`]: Newton with the road distance, R_e and the belt slip as extra
 //!   unknowns (load control, the R_e rule and the belt on its springs in one system),
@@ -35,7 +37,9 @@ pub use driver::{
     ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_contact_nested,
     solve_prepared,
 };
-pub use newton::{ContactProblem, ContactState, SolveFailure, SolveReport};
+pub use newton::{
+    ActiveSetGuard, ActiveSetUpdate, ContactProblem, ContactState, SolveFailure, SolveReport,
+};
 pub use tread::{
     NodeForces, Road, TipShift, Tread, TreadSpring, node_forces, node_resultant, node_resultant_at,
     tread_kinematics,

@@ -1,6 +1,7 @@
 //! The standalone contact solve: `U = T Q(U)` by re-linearised Newton on the active
 //! nodes, `(I - H_A T_AA) Q_A = F_A` with `F = Q(U) - H U` and `H = dQ/dU`, updating
-//! the active set each iteration (with a guard against cycling). Plain substitution
+//! the active set each iteration by [`ActiveSetGuard`] (with its guard against
+//! cycling, shared with the bordered solve and the band solver). Plain substitution
 //! `U <- T Q(U)` is kept as a selectable method only to show that it diverges.
 
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -89,6 +90,93 @@ pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) ->
     m
 }
 
+/// How many proposals of the other set make a node pinned out of contact.
+pub const FLIPS_TO_PIN: u8 = 3;
+
+/// The active-set update of a contact iteration with its cycle guard: the one rule the
+/// standalone Newton solve, the bordered solve and the band chord solver share.
+///
+/// Each iteration the contact condition proposes a set for the new iterate.
+/// - A node whose proposal keeps flipping has no consistent state in this model: in
+///   contact its tangential (adhesion) force lifts it off, released it penetrates. It
+///   sits at the contact boundary with a vanishing normal force; after
+///   [`FLIPS_TO_PIN`] flips it is released for good (the penetration left is below
+///   its last flip).
+/// - Once a proposed set repeats an earlier one the iteration is cycling: from then on
+///   only the node whose contact condition is most violated changes per iteration, so
+///   that the set moves monotonically.
+#[derive(Debug, Clone)]
+pub struct ActiveSetGuard {
+    history: Vec<Vec<bool>>,
+    cycling: bool,
+    flips: Vec<u8>,
+    pinned: Vec<bool>,
+}
+
+/// One step of [`ActiveSetGuard::update`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActiveSetUpdate {
+    /// The (guarded) proposal equals the current set: the set held.
+    pub held: bool,
+    /// The set for the next iteration.
+    pub next: Vec<bool>,
+}
+
+impl ActiveSetGuard {
+    /// A guard for an iteration starting with the set `initial`.
+    pub fn new(initial: &[bool]) -> Self {
+        ActiveSetGuard {
+            history: vec![initial.to_vec()],
+            cycling: false,
+            flips: vec![0; initial.len()],
+            pinned: vec![false; initial.len()],
+        }
+    }
+
+    /// Whether the guard has seen the iteration cycle.
+    pub fn cycling(&self) -> bool {
+        self.cycling
+    }
+
+    /// The set after `active` when the contact condition proposes `proposed`;
+    /// `violation(j)` is how far node j's contact condition is violated (|gap|).
+    pub fn update(
+        &mut self,
+        active: &[bool],
+        mut proposed: Vec<bool>,
+        violation: impl Fn(usize) -> f64,
+    ) -> ActiveSetUpdate {
+        for (j, p) in proposed.iter_mut().enumerate() {
+            if *p != active[j] {
+                self.flips[j] = self.flips[j].saturating_add(1);
+                if self.flips[j] >= FLIPS_TO_PIN {
+                    self.pinned[j] = true;
+                }
+            }
+            if self.pinned[j] {
+                *p = false;
+            }
+        }
+        let held = proposed == active;
+        if !self.cycling && !held && self.history.contains(&proposed) {
+            self.cycling = true;
+        }
+        let next = if self.cycling && !held {
+            let mut next = active.to_vec();
+            let worst = (0..active.len())
+                .filter(|&j| proposed[j] != active[j])
+                .max_by(|&a, &b| violation(a).total_cmp(&violation(b)))
+                .expect("sets differ");
+            next[worst] = proposed[worst];
+            next
+        } else {
+            proposed
+        };
+        self.history.push(next.clone());
+        ActiveSetUpdate { held, next }
+    }
+}
+
 /// Where the gap `g` (u_s - h_local, >= 0 clear of the road, < 0 in contact) crosses
 /// zero between a node with gap `clear` and its neighbour with gap `touching`, as a
 /// fraction 0..=1 of the spacing from the first. A node released by the cycle guard
@@ -129,10 +217,31 @@ impl<'a> ContactProblem<'a> {
         )
     }
 
+    /// The gap `u_s - h_local` of node j for the iterate `u`: >= 0 clear of the road,
+    /// < 0 in contact (its magnitude is how far the contact condition is violated
+    /// when the node sits in the other set).
+    pub fn gap(&self, road: &Road, j: usize, u: &Vector3<f64>) -> f64 {
+        self.kinematics(road, j, u).0 - self.tread.h_local[j]
+    }
+
+    /// The nodes the contact condition puts in contact for the iterate `u`.
     pub(super) fn active_set(&self, road: &Road, u: &[Vector3<f64>]) -> Vec<bool> {
         (0..self.grid.len)
             .map(|j| self.kinematics(road, j, &u[j]).0 < self.tread.h_local[j])
             .collect()
+    }
+
+    /// Whether the tread bottoms out: an active spring compressed to zero height
+    /// (u_s <= 0, the compression reaching the local tread thickness).
+    pub fn bottomed(&self, road: &Road, state: &ContactState) -> bool {
+        (0..self.grid.len)
+            .any(|j| state.active[j] && self.kinematics(road, j, &state.u[j]).0 <= 0.0)
+    }
+
+    /// A converged contact is usable when the tread does not bottom out and both edges
+    /// lie inside the window.
+    pub fn is_clean(&self, road: &Road, state: &ContactState) -> bool {
+        !self.bottomed(road, state) && self.edges(road, state).is_some()
     }
 
     /// `U = T Q` for loads on the listed nodes.
@@ -159,12 +268,9 @@ impl<'a> ContactProblem<'a> {
         let n = self.grid.len;
         let r = self.radius;
         let mut active = self.active_set(road, &state.u);
-        let mut history: Vec<Vec<bool>> = vec![active.clone()];
-        let mut cycling = false;
+        let mut guard = ActiveSetGuard::new(&active);
         let mut last_du = f64::INFINITY;
         let mut restarted = false;
-        let mut flips = vec![0u8; n];
-        let mut pinned = vec![false; n];
         for iteration in 1..=max_iterations {
             if crate::interrupt::requested() {
                 return Err(SolveFailure::Interrupted);
@@ -229,23 +335,10 @@ impl<'a> ContactProblem<'a> {
             }
             state.u = u_new;
             last_du = du;
-            let mut proposed = self.active_set(road, &state.u);
-            // A node that keeps flipping has no consistent state in this model: in
-            // contact its tangential (adhesion) force lifts it off, released it
-            // penetrates. It sits at the contact boundary with a vanishing normal
-            // force; release it for good (the penetration left is below its last flip).
-            for j in 0..n {
-                if proposed[j] != active[j] {
-                    flips[j] += 1;
-                    if flips[j] >= 3 {
-                        pinned[j] = true;
-                    }
-                }
-                if pinned[j] {
-                    proposed[j] = false;
-                }
-            }
-            if proposed == active && du < tol {
+            let update = guard.update(&active, self.active_set(road, &state.u), |j| {
+                self.gap(road, j, &state.u[j]).abs()
+            });
+            if update.held && du < tol {
                 state.active = active;
                 let residual = self.residual(road, state);
                 return Ok(SolveReport {
@@ -253,29 +346,7 @@ impl<'a> ContactProblem<'a> {
                     residual,
                 });
             }
-            if !cycling && proposed != active && history.contains(&proposed) {
-                cycling = true;
-            }
-            active = if cycling && proposed != active {
-                // Cycle guard: change only the node whose contact condition is most
-                // violated, so that the active set moves monotonically.
-                let mut next = active.clone();
-                let worst = (0..n)
-                    .filter(|&j| proposed[j] != active[j])
-                    .max_by(|&a, &b| {
-                        let ga =
-                            (self.kinematics(road, a, &state.u[a]).0 - self.tread.h_local[a]).abs();
-                        let gb =
-                            (self.kinematics(road, b, &state.u[b]).0 - self.tread.h_local[b]).abs();
-                        ga.total_cmp(&gb)
-                    })
-                    .expect("sets differ");
-                next[worst] = proposed[worst];
-                next
-            } else {
-                proposed
-            };
-            history.push(active.clone());
+            active = update.next;
         }
         Err(SolveFailure::NoConvergence {
             iterations: max_iterations,
