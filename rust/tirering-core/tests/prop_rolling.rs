@@ -1,0 +1,136 @@
+//! Properties of the time-stepping rolling model on random cases: a uniform tire
+//! gives constant spindle forces, a small run-out's Fz H1 doubles with it (first order),
+//! and turning the run-out pattern by an angle turns the H1 phase by that angle.
+//! Each case is a full simulation, so the case counts are small.
+
+use std::f64::consts::PI;
+
+use approx::relative_eq;
+use proptest::prelude::*;
+use tirering_core::Tire;
+use tirering_core::contact::ContactOptions;
+use tirering_core::machine::{Direction, Machine};
+use tirering_core::nonuniformity::{Fourier, NonUniformity};
+use tirering_core::rolling::{RollingOptions, Setup, simulate_cases};
+
+fn setup(load: f64, kmh: f64, drum: bool, reverse: bool) -> Setup {
+    let opts = ContactOptions {
+        machine: Machine {
+            drum_radius: drum.then_some(0.4267),
+            direction: if reverse {
+                Direction::Reverse
+            } else {
+                Direction::Forward
+            },
+        },
+        ..ContactOptions::default()
+    };
+    Setup::new(&Tire::paper_205_55r16(), load, kmh / 3.6, &opts).unwrap()
+}
+
+fn runout(amplitude: f64, angle: f64) -> NonUniformity {
+    NonUniformity {
+        runout: Fourier::harmonic(1, amplitude, angle),
+        ..NonUniformity::uniform()
+    }
+}
+
+/// Phase difference wrapped to (-pi, pi].
+fn wrap(d: f64) -> f64 {
+    PI - (PI - d).rem_euclid(2.0 * PI)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3))]
+
+    /// No non-uniformity: the spindle forces stay at their static values, Fz at the
+    /// load, every harmonic nil (to the contact tolerance, ~1e-10 m x stiffness;
+    /// measured <= 4e-9 of the load peak to peak).
+    #[test]
+    fn uniform_tire_gives_constant_forces(
+        load in 2000.0..6000.0_f64,
+        kmh in 20.0..160.0_f64,
+        drum in any::<bool>(),
+        reverse in any::<bool>(),
+    ) {
+        let s = setup(load, kmh, drum, reverse);
+        let run = simulate_cases(&s, &[NonUniformity::uniform()], &RollingOptions::default())
+            .pop()
+            .unwrap()
+            .unwrap();
+        for (name, trace) in [("fx", &run.fx), ("fz", &run.fz), ("my", &run.my)] {
+            let lo = trace.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = trace.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            prop_assert!(hi.is_finite() && lo.is_finite());
+            prop_assert!(hi - lo <= 1e-7 * load, "{name}: {lo} .. {hi}");
+        }
+        prop_assert!(relative_eq!(run.fz_harmonics.0, load, max_relative = 1e-6));
+        for h in run.fz_harmonics.1.iter().chain(&run.fx_harmonics.1) {
+            prop_assert!(h.amplitude <= 1e-7 * load, "{h:?}");
+        }
+    }
+
+    /// Twice a small run-out gives twice its Fz H1 (the RFV) with the same phase, to
+    /// first order. The defect has an O(Y) part (1.2e-3 of the ratio at Y = 44 um) and
+    /// a floor from the discrete contact (nodes entering and leaving the patch: 7.2e-3
+    /// at Y = 10 um, 140 km/h on the drum; the phase 3.4e-3 rad), asserted with about
+    /// twice that margin. (The Fx H1 of so small a run-out, ~0.08 N, is dominated by
+    /// that floor: 9 % and 0.19 rad off doubling at 10 um, so it is not asserted.)
+    #[test]
+    fn doubling_a_small_runout_doubles_h1(
+        amplitude in 10e-6..60e-6_f64,
+        angle in -PI..PI,
+        kmh in 20.0..140.0_f64,
+        drum in any::<bool>(),
+        reverse in any::<bool>(),
+    ) {
+        let s = setup(4000.0, kmh, drum, reverse);
+        let runs = simulate_cases(
+            &s,
+            &[runout(amplitude, angle), runout(2.0 * amplitude, angle)],
+            &RollingOptions::default(),
+        );
+        let (one, two) = (runs[0].as_ref().unwrap(), runs[1].as_ref().unwrap());
+        let (h1, h2) = (&one.fz_harmonics.1[0], &two.fz_harmonics.1[0]);
+        prop_assert!(h1.amplitude > 0.0);
+        let ratio = h2.amplitude / h1.amplitude;
+        // floor and slope (1/m) of the relative defect
+        let bound = 0.015 + 100.0 * amplitude;
+        prop_assert!(
+            (ratio / 2.0 - 1.0).abs() < bound,
+            "H1 {} -> {} (ratio {ratio})", h1.amplitude, h2.amplitude
+        );
+        prop_assert!(
+            wrap(h2.phase - h1.phase).abs() < bound,
+            "phase {} vs {}", h1.phase, h2.phase
+        );
+    }
+
+    /// Turning the run-out pattern by `a` (high point at theta_1 + a) turns the H1 of
+    /// Fz and Fx by a: its phase moves by -sigma a (sigma = -1 in reverse, SPEC §7),
+    /// the amplitude unchanged (measured to 3e-5 rad and 2e-5 relative: the time
+    /// step samples the turned run at other wheel angles).
+    #[test]
+    fn rotating_the_runout_turns_the_h1_phase(
+        amplitude in 0.1e-3..0.5e-3_f64,
+        angle in -PI..PI,
+        turn in -PI..PI,
+        kmh in 20.0..140.0_f64,
+        drum in any::<bool>(),
+        reverse in any::<bool>(),
+    ) {
+        let s = setup(4000.0, kmh, drum, reverse);
+        let runs = simulate_cases(
+            &s,
+            &[runout(amplitude, angle), runout(amplitude, angle + turn)],
+            &RollingOptions::default(),
+        );
+        let (base, turned) = (runs[0].as_ref().unwrap(), runs[1].as_ref().unwrap());
+        let sigma = if reverse { -1.0 } else { 1.0 };
+        for (h0, h1) in [(&base.fz_harmonics.1[0], &turned.fz_harmonics.1[0]), (&base.fx_harmonics.1[0], &turned.fx_harmonics.1[0])] {
+            prop_assert!(relative_eq!(h1.amplitude, h0.amplitude, max_relative = 2e-4));
+            let moved = wrap(h1.phase - h0.phase + sigma * turn);
+            prop_assert!(moved.abs() < 2e-4, "phase {} -> {} for a turn of {turn}", h0.phase, h1.phase);
+        }
+    }
+}
