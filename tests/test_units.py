@@ -372,3 +372,115 @@ def test_diverging_substitution_reports_a_finite_residual(tire, nominal_contact)
 @pytest.fixture(scope="module")
 def nominal_contact(tire):
     return tr.solve_contact(tire, 4000.0)
+
+
+# ------------------------------------------- unit mistakes in CSV headers, studies, measurements
+
+
+@pytest.mark.parametrize(
+    "header, factor",
+    [("runout_cm", 1e-2), ("runout_in", 0.0254), ("runout (mm)", 1e-3), ("radial_runout", 1.0)],
+)
+def test_csv_other_length_units_are_converted(tmp_path, header, factor):
+    theta = np.arange(36) * 10.0
+    y = 0.2e-3 * np.cos(np.radians(theta - 40.0))
+    csv = tmp_path / "trace.csv"
+    csv.write_text(
+        f"angle_deg,{header}\n"
+        + "".join(f"{float(t)!r},{float(v / factor)!r}\n" for t, v in zip(theta, y, strict=True))
+    )
+    assert tr.Runout.from_csv(csv).amplitude(1) == pytest.approx(0.2e-3, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "cls, header",
+    [
+        (tr.Runout, "runout_ft"),
+        (tr.Runout, "runout [furlong]"),
+        (tr.Runout, "runout_pct"),
+        (tr.StiffnessVariation, "stiffness_mm"),
+        (tr.StiffnessVariation, "stiffness (m)"),
+    ],
+)
+def test_csv_unknown_or_foreign_unit_is_refused(tmp_path, cls, header):
+    csv = tmp_path / "trace.csv"
+    csv.write_text(f"angle_deg,{header}\n0,0.01\n120,-0.005\n240,-0.005\n")
+    _raises(lambda: cls.from_csv(csv), "column", "unit")
+
+
+def _study(**fields):
+    from tirering import montecarlo as mc
+
+    return mc.Study.from_dict({"speeds_kmh": [60.0], **fields})
+
+
+@pytest.mark.parametrize(
+    "fields, parameter, hint",
+    [
+        ({"unbalance": {"mass": 15.0}}, "unbalance.mass", "grams"),
+        ({"unbalance": {"mass": {"dist": "rayleigh", "scale": 8.0}}}, "unbalance.mass", "grams"),
+        ({"unbalance": {"mass": 0.01, "angle": 90.0}}, "unbalance.angle", "degrees"),
+        ({"mounting_angle": 180.0}, "mounting_angle", "degrees"),
+        ({"runout": [{"order": 1, "amplitude": 0.2}]}, "runout[0].amplitude", "mm"),
+        (
+            {"rim_runout": [{"order": 1, "amplitude": {"dist": "rayleigh", "scale": 0.08}}]},
+            "rim_runout[0].amplitude",
+            "mm",
+        ),
+        (
+            {"runout": [{"order": 2, "amplitude": 1e-4, "angle": 45.0}]},
+            "runout[0].angle",
+            "degrees",
+        ),
+        (
+            {"stiffness_variation": [{"order": 1, "amplitude": 1.5}]},
+            "stiffness_variation[0]",
+            "5 %",
+        ),
+        (
+            {"tire_scatter": {"EI": {"dist": "normal", "mean": 0.0, "sd": 5.0}}},
+            "tire_scatter.EI",
+            "5 %",
+        ),
+        ({"drum_radius": 0.01}, "drum_radius", "this tire"),
+        ({"outputs": {"harmonics": 2, "harmoncs": 3}}, "outputs.harmoncs", "harmonics"),
+    ],
+)
+def test_study_refuses_unit_mistakes_up_front(fields, parameter, hint):
+    """SPEC §8's magnitude rules hold for a study's distributions as for a single run:
+    a unit mistake is one ParameterError when the study is read, not a batch of failed
+    or nonsense samples."""
+    with pytest.raises(tr.ParameterError) as info:
+        _study(**fields)
+    assert info.value.parameter.startswith(parameter), (info.value.parameter, parameter)
+    assert hint in str(info.value) and info.value.allowed
+
+
+def test_study_keeps_plausible_magnitudes():
+    s = _study(
+        unbalance={"mass": {"dist": "rayleigh", "scale": 0.01}, "angle": "uniform_angle"},
+        runout=[{"order": 1, "amplitude": {"dist": "rayleigh", "scale": 0.2e-3}}],
+        mounting_angle=3.0,
+        stiffness_variation=[{"order": 1, "amplitude": 0.05}],
+        tire_scatter={"EI": {"dist": "normal", "mean": 0.0, "sd": 0.05}},
+        drum_radius=0.8534 / 2,
+    )
+    assert s.drum_radius == pytest.approx(0.4267)
+
+
+def test_study_file_not_text_is_a_parameter_error(tmp_path):
+    from tirering import montecarlo as mc
+
+    p = tmp_path / "study.toml"
+    p.write_bytes(b"\xff\xfe\x00binary")
+    _raises(lambda: mc.Study.from_toml(p), "study", "UTF-8")
+    _raises(lambda: mc.Study.from_toml(tmp_path), "study", "readable")
+    _raises(lambda: mc.Study.from_toml(tmp_path / "none.toml"), "study", "readable")
+
+
+@pytest.mark.parametrize("column", ["phase", "mounting_angle", "sd_phase"])
+def test_measurement_angles_in_degrees_under_a_rad_column_are_refused(column):
+    row = {"speed_kmh": 60.0, "signal": "fz", "order": 1, "peak_to_peak": 100.0, "phase": 1.0}
+    row[column] = 90.0
+    e = _raises(lambda: tr.read_measurements([row]), column, f"{column}_deg")
+    assert "degrees" in e.allowed

@@ -141,6 +141,19 @@ def _numeric(df: pd.DataFrame, col: str) -> np.ndarray:
     return v
 
 
+def _check_radians(rad: str, deg: str, values: np.ndarray) -> None:
+    """SPEC §8: an angle column in rad with |value| > 2 pi is refused with a hint at the
+    degree column (degrees are given explicitly, never guessed)."""
+    big = np.abs(values) > 2 * np.pi
+    if np.any(big):
+        v = float(values[big][0])
+        raise parameter_error(
+            rad,
+            v,
+            f"|{rad}| <= 2 pi rad ({v:g} looks like degrees: name the column {deg})",
+        )
+
+
 def read_measurements(measurements: Any, orders: Sequence[int] = (1,)) -> pd.DataFrame:
     """Check and normalise measured harmonics into the long table used by
     :func:`identify`: ``speed_kmh``, ``signal``, ``order``, ``direction``,
@@ -168,6 +181,8 @@ def read_measurements(measurements: Any, orders: Sequence[int] = (1,)) -> pd.Dat
             raise parameter_error(rad, f"{rad} and {deg}", f"one of {rad} (rad) or {deg}")
         if deg in df.columns:
             df[rad] = np.deg2rad(_numeric(df, deg))
+        elif rad in df.columns:
+            _check_radians(rad, deg, _numeric(df, rad))
     if "phase" not in df.columns:
         raise parameter_error("phase", "missing", "a phase (rad) or phase_deg column")
     if len(df) == 0:

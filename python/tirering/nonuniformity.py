@@ -176,8 +176,9 @@ class _Fourier:
         """Read a CSV with an angle column (equally spaced from 0 over one revolution)
         and a value column: the first two numeric columns. Units are read from the header
         names: ``angle_deg`` / ``angle_rad`` (default deg) and, for run-out, ``*_m``,
-        ``*_mm`` or ``*_um`` (default m); e.g. ``angle_deg,runout_mm``. For a stiffness
-        variation ``*_pct`` or ``*_percent`` reads percent (default: a fraction)."""
+        ``*_mm``, ``*_um``, ``*_cm``, ``*_in`` or ``*_mil`` (default m); e.g.
+        ``angle_deg,runout_mm``. For a stiffness variation ``*_pct`` or ``*_percent``
+        reads percent (default: a fraction). A unit that is not one of these is refused."""
         try:
             df = pd.read_csv(path)
         except FileNotFoundError:
@@ -210,12 +211,46 @@ class _Fourier:
             )
         return cls.samples(values, time_ordered=time_ordered)
 
+    #: Units a CSV value column may name at the end of its header (``runout_mm``,
+    #: ``runout (mm)``, ``runout [mm]``), with the factor to the value's own unit.
+    _csv_units: ClassVar[dict[str, float]] = {
+        "m": 1.0,
+        "mm": 1e-3,
+        "um": 1e-6,
+        "µm": 1e-6,
+        "micron": 1e-6,
+        "cm": 1e-2,
+        "in": 0.0254,
+        "inch": 0.0254,
+        "mil": 25.4e-6,
+    }
+
     @classmethod
     def _csv_scale(cls, column: str) -> float:
-        """Factor to SI from the unit named at the end of a value column's header."""
-        for suffix, factor in (("_mm", 1e-3), ("_um", 1e-6), ("_m", 1.0)):
-            if column.endswith((suffix, f"({suffix[1:]})", f"[{suffix[1:]}]")):
-                return factor
+        """Factor to the value's unit from the unit named at the end of a value column's
+        header. No unit named (``runout``, ``radial_runout``): the value's own unit. A
+        bracketed unit, or a short ``_xx`` suffix, that is not one of :attr:`_csv_units`
+        is refused rather than guessed (``runout_ft``, ``stiffness_mm``)."""
+        name = column.strip()
+        token, bracketed = None, False
+        for open_, close in (("(", ")"), ("[", "]")):
+            if name.endswith(close) and open_ in name:
+                token, bracketed = name[name.rindex(open_) + 1 : -1].strip(), True
+                break
+        if token is None and "_" in name:
+            token = name.rsplit("_", 1)[1]
+        if token is None:
+            return 1.0
+        if token in cls._csv_units:
+            return cls._csv_units[token]
+        if bracketed or len(token) <= 3:
+            raise parameter_error(
+                "column",
+                column,
+                f"a {cls._name} column naming a unit from {sorted(cls._csv_units)}"
+                f" (e.g. {cls._name}_{next(iter(k for k in cls._csv_units if k != 'm'))})"
+                " or none",
+            )
         return 1.0
 
     def __add__(self, other: Any) -> Any:
@@ -282,6 +317,10 @@ class StiffnessVariation(_Fourier):
     def _check_samples(cls, arr: np.ndarray) -> None:
         """The mean of a stiffness trace is a uniform stiffness change: no check."""
 
-    @classmethod
-    def _csv_scale(cls, column: str) -> float:
-        return 0.01 if column.endswith(("_pct", "_percent", "(%)", "[%]")) else 1.0
+    _csv_units: ClassVar[dict[str, float]] = {
+        "pct": 0.01,
+        "percent": 0.01,
+        "%": 0.01,
+        "frac": 1.0,
+        "fraction": 1.0,
+    }

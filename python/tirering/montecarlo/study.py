@@ -18,8 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import parameter_error, require_int, require_real
-from ..machine import check_direction, check_drum_radius
+from ..machine import check_direction, check_drum_radius, min_drum_radius
+from ..nonuniformity import Runout
 from ..tire import Tire
+from ..units import UNBALANCE_MASS_MAX, length_hint
 
 OUTPUT_KINDS = ("fz", "fx")
 
@@ -82,6 +84,38 @@ def _dist(name: str, spec: Any) -> tuple[str, float, float]:
     if kind == "constant":
         return ("constant", vals[0], 0.0)
     return (kind, vals[0], vals[1] if len(vals) > 1 else 0.0)
+
+
+def _typical(d: tuple[str, float, float]) -> float:
+    """The magnitude a distribution stands for, to tell a unit mistake (SPEC §8) from
+    a sampled tail: a constant's value, a uniform's larger end, a normal's |mean|, a
+    Rayleigh scale, a lognormal's median. Tails beyond a bound fail per sample."""
+    kind, a, b = d
+    if kind == "uniform":
+        return max(abs(a), abs(b))
+    if kind == "lognormal":
+        return math.exp(a) if a < 700 else math.inf
+    if kind == "normal":
+        return abs(a) + b
+    return abs(a)
+
+
+def _check_magnitude(
+    name: str, d: tuple[str, float, float], top: float, allowed: str, hint: str
+) -> None:
+    """Refuse a distribution whose typical magnitude is at or above ``top``."""
+    v = _typical(d)
+    if v >= top:
+        raise parameter_error(name, v, f"{allowed} ({hint})" if hint else allowed)
+
+
+def _check_angle(name: str, d: tuple[str, float, float]) -> None:
+    """An angle (rad) whose typical magnitude exceeds 2 pi looks like degrees (SPEC §8)."""
+    v = _typical(d)
+    if v > 2 * math.pi:
+        raise parameter_error(
+            name, v, f"|angle| <= 2 pi rad ({v:g} looks like degrees: {math.radians(v):.6g} rad)"
+        )
 
 
 def _harmonics(name: str, items: Any, n_harmonics: int) -> list[tuple[int, tuple, tuple]]:
@@ -162,6 +196,10 @@ class Study:
         outputs = d.get("outputs", {})
         if not isinstance(outputs, Mapping):
             raise parameter_error("outputs", outputs, "a table")
+        if set(outputs) - {"harmonics"}:
+            raise parameter_error(
+                f"outputs.{sorted(set(outputs) - {'harmonics'})[0]}", "...", "only harmonics"
+            )
         nh = require_int(
             "outputs.harmonics",
             outputs.get("harmonics", 10),
@@ -195,7 +233,7 @@ class Study:
             path = Path(tire_spec)
             if base_dir is not None and not path.is_absolute():
                 path = base_dir / path
-            tire = Tire.from_tir(path) if path.suffix == ".tir" else Tire.from_toml(path)
+            tire = Tire.from_file(path)
         elif isinstance(tire_spec, Mapping):
             tire = Tire.from_dict(tire_spec)
         else:
@@ -223,7 +261,59 @@ class Study:
         for name in study.limits:
             if name not in study.output_columns():
                 raise parameter_error(f"limits.{name}", "...", f"one of {study.output_columns()}")
+        study._check_magnitudes()
         return study
+
+    def _check_magnitudes(self) -> None:
+        """SPEC §8's magnitude rules, on each distribution's typical value: a run-out
+        below the tread thickness (and below 0.05 m: a larger one looks like mm), an
+        unbalance mass of at most 1 kg, angles within 2 pi rad, a stiffness-variation
+        harmonic below 1. Samples drawn beyond a bound fail one by one."""
+        _check_magnitude(
+            "unbalance.mass",
+            self.unbalance_mass,
+            math.nextafter(UNBALANCE_MASS_MAX, math.inf),
+            f"<= {UNBALANCE_MASS_MAX:g} kg",
+            "grams? give kg: 15 g is 0.015",
+        )
+        _check_angle("unbalance.angle", self.unbalance_angle)
+        if self.drum_radius is not None:
+            low = min_drum_radius(self.tire)
+            if self.drum_radius < low:
+                raise parameter_error(
+                    "drum_radius", self.drum_radius, f">= {low:.4g} m for this tire (or absent)"
+                )
+        for name, dev in self.tire_scatter:
+            _check_magnitude(
+                f"tire_scatter.{name}",
+                dev,
+                1.0,
+                "a relative deviation of typical size < 1 (0.05 is 5 %)",
+                "",
+            )
+        _check_angle("mounting_angle", self.mounting_angle)
+        top = min(self.tire.h0, Runout._max_deviation or math.inf)
+        for group in ("runout", "rim_runout"):
+            for i, (_, amp, ang) in enumerate(getattr(self, group)):
+                where = f"{group}[{i}]"
+                _check_magnitude(
+                    f"{where}.amplitude",
+                    amp,
+                    top,
+                    f"< {top:g} m (the tread thickness h0 = {self.tire.h0:g} m)",
+                    length_hint(_typical(amp)) if _typical(amp) >= 1e-3 else "",
+                )
+                _check_angle(f"{where}.angle", ang)
+        for i, (_, amp, ang) in enumerate(self.stiffness_variation):
+            where = f"stiffness_variation[{i}]"
+            _check_magnitude(
+                f"{where}.amplitude",
+                amp,
+                1.0,
+                "< 1 (a fraction: 0.05 is 5 %; 1 + e(theta) > 0 everywhere)",
+                "",
+            )
+            _check_angle(f"{where}.angle", ang)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Study:
@@ -233,6 +323,10 @@ class Study:
             data = tomllib.loads(p.read_text())
         except tomllib.TOMLDecodeError as e:
             raise parameter_error("study", str(p), f"valid TOML ({e})") from None
+        except UnicodeDecodeError:
+            raise parameter_error("study", str(p), "a UTF-8 text (TOML) file") from None
+        except OSError as e:
+            raise parameter_error("study", str(p), f"a readable TOML file ({e.strerror})") from None
         return cls.from_dict(data, base_dir=p.parent)
 
     def core(self) -> dict[str, Any]:
