@@ -246,3 +246,23 @@ def test_harmonics_time_stepping(capsys, tmp_path, tire):
     fast = tr.steady_harmonics(tire, 60.0, runout=tr.Runout.harmonic(0.2e-3))
     fz = float(t[t.signal == "fz"].peak_to_peak.iloc[0])
     assert fz == pytest.approx(fast.harmonics("fz").peak_to_peak[0], rel=0.02)
+
+
+def test_identify_plot_format_checked_before_any_work(capsys, tmp_path):
+    meas = tmp_path / "m.csv"
+    meas.write_text("speed_kmh,signal,order,peak_to_peak,phase\n60,fz,1,100,1.0\n")
+    _fails(capsys, ["identify", str(meas), "--plot", str(tmp_path / "x.txt")], "--plot", ".png")
+    assert not (tmp_path / "x.txt").exists()
+
+
+def test_progress_bars_only_on_a_terminal(monkeypatch):
+    """A failing command in a pipe or a log answers in one line: no bar is drawn when
+    stderr is not a terminal (pytest's capture is not one), and --quiet always wins."""
+    from tirering.cli import show_progress
+
+    args = build_parser().parse_args(["harmonics", "--runout-mm", "0.2"])
+    assert show_progress(args) is False
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True)
+    assert show_progress(args) is True
+    args = build_parser().parse_args(["harmonics", "--runout-mm", "0.2", "--quiet"])
+    assert show_progress(args) is False

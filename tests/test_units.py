@@ -484,3 +484,22 @@ def test_measurement_angles_in_degrees_under_a_rad_column_are_refused(column):
     row[column] = 90.0
     e = _raises(lambda: tr.read_measurements([row]), column, f"{column}_deg")
     assert "degrees" in e.allowed
+
+
+@pytest.mark.parametrize("kind", ["missing", "folder", "binary", "empty"])
+def test_measurement_files_that_cannot_be_read_are_parameter_errors(tmp_path, kind):
+    path = {"missing": tmp_path / "none.csv", "folder": tmp_path}.get(kind, tmp_path / "m.csv")
+    if kind == "binary":
+        path.write_bytes(b"\xff\xfe\x00\x01")
+    if kind == "empty":
+        path.write_text("")
+    _raises(lambda: tr.read_measurements(path), "measurements")
+
+
+def test_min_drum_radius_checks_its_inputs(tire):
+    _raises(lambda: tr.min_drum_radius(None), "tire")
+    _raises(lambda: tr.min_drum_radius(tire, window=0.0), "window")
+    # R_d >= 2 (R + h0) window / pi (docs/model.md)
+    assert tr.min_drum_radius(tire, window=0.3) == pytest.approx(
+        2 * (tire.R + tire.h0) * 0.3 / math.pi, rel=1e-12
+    )

@@ -121,7 +121,15 @@ def _road_text(drum_radius: float | None) -> str:
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bars (default: shown)")
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress bars (default: shown on a terminal)"
+    )
+
+
+def show_progress(args: argparse.Namespace) -> bool:
+    """Progress bars go to stderr only when it is a terminal and --quiet is not given,
+    so a command that fails in a pipe or a log still answers in exactly one line."""
+    return not args.quiet and sys.stderr.isatty()
 
 
 def add_speeds(default: tuple[float, ...] | None, shown: str) -> Option:
@@ -233,6 +241,16 @@ def _writable(flag: str, path: str) -> Path:
     return p
 
 
+def _check_figure_format(flag: str, path: Path) -> None:
+    """A figure file name whose suffix matplotlib can write (checked before any work)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    formats = FigureCanvasAgg(Figure()).get_supported_filetypes()
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise CliError(f"{flag}: {path} must end in one of .{', .'.join(sorted(formats))}")
+
+
 def _print_table(df: pd.DataFrame) -> None:
     print(df.to_string(index=False))
 
@@ -270,7 +288,7 @@ def reproduce(args: argparse.Namespace) -> None:
     if not parent.is_dir():
         raise CliError(f"--out: folder does not exist: {parent}")
     with tempfile.TemporaryDirectory(dir=parent, prefix=f".{out.name}-") as tmp:
-        df = run(Path(tmp), tire, quiet=args.quiet, speeds=tuple(speeds))
+        df = run(Path(tmp), tire, quiet=not show_progress(args), speeds=tuple(speeds))
         failed = df.loc[df.quantity == "failed_runs", "value"]
         if len(failed) and float(failed.iloc[0]) > 0:
             sweep = pd.read_csv(Path(tmp) / "speed_sweep.csv")
@@ -516,7 +534,7 @@ def harmonics(args: argparse.Namespace) -> None:
             direction=direction,
             method=args.method,
             n_harmonics=max(args.orders, 1),
-            progress=not args.quiet,
+            progress=show_progress(args),
         )
         if not df.ok.all():
             bad = df[~df.ok].iloc[0]
@@ -803,7 +821,7 @@ def montecarlo(args: argparse.Namespace) -> None:
         chunk_size=args.chunk_size,
         out=args.out,
         threads=args.threads,
-        progress=not args.quiet,
+        progress=show_progress(args),
         backend="dask" if args.scheduler else "local",
         client=args.scheduler,
         frame=False,
@@ -947,6 +965,8 @@ def identify_command(args: argparse.Namespace) -> None:
         for f in ("out", "sources", "plot")
         if getattr(args, f) is not None
     }
+    if "plot" in outs:
+        _check_figure_format("--plot", outs["plot"])
     if not Path(args.measurements).is_file():
         raise CliError(f"measurements: no such file: {args.measurements}")
     tire = load_tire(args.tire)
@@ -1074,7 +1094,7 @@ def fit(args: argparse.Namespace) -> None:
     if out.suffix.lower() != ".toml":
         raise CliError(f"--out: {args.out} must end in .toml")
     start = _start_tire(args.start)
-    progress = None if not args.quiet else False
+    progress = show_progress(args)
     if args.tir is not None:
         if args.free is not None or args.drum_radius is not None:
             raise CliError("--free and --drum-radius go with TARGETS.csv, not with --tir")

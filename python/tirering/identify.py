@@ -84,7 +84,15 @@ class ConfoundedGroup(tuple[str, ...]):
 
 def _frame(measurements: Any) -> pd.DataFrame:
     if isinstance(measurements, str | Path):
-        return pd.read_csv(measurements)
+        path = Path(measurements)
+        if not path.is_file():
+            raise parameter_error("measurements", str(path), "an existing CSV file")
+        try:
+            return pd.read_csv(path)
+        except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as e:
+            raise parameter_error(
+                "measurements", str(path), f"a readable CSV file with a header line ({e})"
+            ) from None
     if isinstance(measurements, pd.DataFrame):
         return measurements.copy()
     if isinstance(measurements, Sequence | Mapping):

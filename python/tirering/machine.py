@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
-from . import _tirering
+from . import _tirering, units
 from .errors import parameter_error, require_real
 from .units import CONTACT_DEFAULTS
 
@@ -53,7 +53,7 @@ def min_drum_radius(tire: Any, window: float = CONTACT_DEFAULTS["window"]) -> fl
     """The smallest drum radius the model accepts for ``tire`` and node ``window``
     (rad): every window node's stuck tip must lie on the half of the drum that faces
     the wheel, R_d >= 2 (R + h0) window / pi (docs/model.md, "Drum road wheel")."""
-    return float(_tirering.min_drum_radius(tire, require_real("window", window, "finite (rad)")))
+    return float(_tirering.min_drum_radius(units.tire(tire), units.window(window)))
 
 
 @dataclass(frozen=True)
