@@ -285,3 +285,32 @@ def test_cli_fit_mistakes(capsys, tmp_path):
     _cli_fails(capsys, ["fit", str(csv), "--start", "nope", "--out", out], "--start")
     _cli_fails(capsys, ["fit", str(csv), "--free", "k_u,,EI", "--out", out], "--free")
     assert not (tmp_path / "o.toml").exists()
+
+
+@pytest.mark.parametrize(
+    "row, column",
+    [
+        ({"quantity": "deflection", "value": 17.3, "load": 4000.0}, "value"),
+        ({"quantity": "contact_length", "value": 115.0, "load": 4000.0}, "value"),
+        ({"quantity": "vertical_stiffness", "value": 287.0, "load": 4000.0}, "value"),
+        ({"quantity": "deflection", "value": 0.0173, "load": 4.0}, "load"),
+        ({"quantity": "deflection", "value": 0.0173, "load": 1e9}, "load"),
+    ],
+)
+def test_targets_in_another_unit_name_row_and_column(row, column):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.fit.read_targets([{"quantity": "free_radius", "value": 0.3325}, row])
+    e = info.value
+    assert e.parameter == f"targets[1].{column}" and e.row == 1 and e.column == column
+    assert "give" in e.allowed
+
+
+def test_no_free_parameters_reports_the_start_against_the_targets(tire):
+    """free=[] evaluates the start tire: its residual is the model's own value (zero
+    for a target computed by the model), with an empty identifiability table."""
+    c = tr.static_state(tire, 4000.0)
+    rows = [{"quantity": "deflection", "value": float(c["deflection"]), "load": 4000.0}]
+    r = tr.fit_tire(rows, start=tire, free=[])
+    assert r.converged and r.tire == tire and r.undetermined == ()
+    assert abs(r.residuals.rel_error.iloc[0]) < 1e-12
+    assert list(r.identifiability.columns)[:2] == ["parameter", "start"]

@@ -191,3 +191,41 @@ def test_cli_fit_tir_writes_the_whole_tire(mf61_fit, capsys, tmp_path):
     text = capsys.readouterr().out
     assert "deflection@6752N" in text and "identifiability" in text
     assert tr.Tire.from_file(out) == mf61_fit.tire
+
+
+def _replace_value(text: str, key: str, value: str) -> str:
+    out = []
+    for line in text.splitlines():
+        if line.split("=")[0].strip().upper() == key:
+            line = f"{key} = {value}"
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.parametrize(
+    "key, value, hint",
+    [
+        ("UNLOADED_RADIUS", "394.3", "mm"),
+        ("WIDTH", "255", "mm"),
+        ("NOMPRES", "260", "kPa"),
+        ("FNOMIN", "6.752", "kN"),
+        ("VERTICAL_STIFFNESS", "250", "N/mm"),
+    ],
+)
+def test_unit_mistakes_in_a_tir_file_name_the_key_at_once(tmp_path, key, value, hint):
+    """SPEC §8: a value in another unit is refused with a hint, before any fit (a
+    radius in mm used to run a fit for many minutes)."""
+    path = tmp_path / "mistake.tir"
+    path.write_text(_replace_value(SHARED.read_text(), key, value))
+    for fit in (True, False):
+        with pytest.raises(tr.ParameterError) as info:
+            tr.Tire.from_tir(path, fit=fit)
+        assert info.value.parameter == key and hint in info.value.allowed
+
+
+def test_non_si_units_section_is_refused(tmp_path):
+    path = tmp_path / "mm.tir"
+    path.write_text(_replace_value(SHARED.read_text(), "LENGTH", "'mm'"))
+    with pytest.raises(tr.ParameterError) as info:
+        read_tir(path)
+    assert info.value.parameter == "UNITS.LENGTH" and "meter" in info.value.allowed

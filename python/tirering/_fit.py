@@ -48,6 +48,21 @@ QUANTITIES: dict[str, tuple[str, bool, tuple[int, int] | None, str]] = {
     "free_radius": ("geometry", False, None, "R + h0 (m); a constraint R = value - h0"),
     "frequency": ("modal", False, (0, 2000), "ring wave frequency of mode n at rest (Hz)"),
 }
+#: Plausible SI range of each quantity's value and of a target load, for any road-vehicle
+#: tire: a value outside looks like another unit and is refused with the hint (SPEC §8).
+PLAUSIBLE: dict[str, tuple[float, float, str]] = {
+    "deflection": (1e-5, 0.5, "m (mm? give metres: 17.3 mm is 0.0173)"),
+    "ring_deflection": (1e-5, 0.5, "m (mm? give metres: 17.3 mm is 0.0173)"),
+    "contact_length": (1e-3, 1.5, "m (mm? give metres: 115 mm is 0.115)"),
+    "ring_contact_length": (1e-3, 1.5, "m (mm? give metres: 115 mm is 0.115)"),
+    "effective_radius": (0.05, 1.5, "m (mm? give metres: 326 mm is 0.326)"),
+    "free_radius": (0.05, 1.5, "m (mm? give metres: 332.5 mm is 0.3325)"),
+    "vertical_stiffness": (1e4, 1e8, "N/m (N/mm? give N/m: 287 N/mm is 287000)"),
+    "ring_vertical_stiffness": (1e4, 1e8, "N/m (N/mm? give N/m: 287 N/mm is 287000)"),
+    "coupled_frequency": (0.1, 5000.0, "Hz (rad/s? divide by 2 pi)"),
+    "frequency": (0.1, 5000.0, "Hz (rad/s? divide by 2 pi)"),
+    "load": (10.0, 2e5, "N (kN? give N: 4 kN is 4000)"),
+}
 #: Default free fields (SPEC §11).
 DEFAULT_FREE = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t", "h0")
 #: Fields allowed to be zero (SPEC §8): fitted linearly with lower bound 0.
@@ -132,9 +147,15 @@ def read_targets(targets: Any) -> pd.DataFrame:
         value = _cell(frame, i, "value")
         if not math.isfinite(value) or value <= 0:
             raise _row_error(i, "value", value, "finite and > 0 (SI units)")
+        low, high, unit = PLAUSIBLE[q]
+        if not low <= value <= high:
+            raise _row_error(i, "value", value, f"{low:g}..{high:g} {unit} for {q}")
         load = _cell(frame, i, "load")
         if needs_load and (not math.isfinite(load) or load <= 0):
             raise _row_error(i, "load", load, f"finite and > 0 N for {q}")
+        low, high, unit = PLAUSIBLE["load"]
+        if needs_load and not low <= load <= high:
+            raise _row_error(i, "load", load, f"{low:g}..{high:g} {unit}")
         if not needs_load and not math.isnan(load):
             raise _row_error(i, "load", load, f"empty: {q} is a property of the unloaded tire")
         speed = _cell(frame, i, "speed_kmh")
@@ -699,7 +720,9 @@ def _identifiability(
                 "confounded_with": ", ".join(sorted(partners)),
             }
         )
-    return pd.DataFrame(rows), pd.DataFrame(corr, index=free, columns=free), unaffected
+    columns = ["parameter", "start", "value", "rel_se", "determined", "at_bound", "confounded_with"]
+    table = pd.DataFrame(rows, columns=columns)
+    return table, pd.DataFrame(corr, index=free, columns=free), unaffected
 
 
 def run_fit(

@@ -39,6 +39,30 @@ METADATA = {
     "VERTICAL_STIFFNESS": "VERTICAL",
 }
 
+#: The [UNITS] every value read here assumes (MF-Tyre's SI set). A file in other units is
+#: refused naming the entry; it is not converted key by key.
+UNITS = {
+    "LENGTH": ("meter", "metre", "m"),
+    "FORCE": ("newton", "n"),
+    "MASS": ("kg", "kilogram"),
+    "TIME": ("second", "s", "sec"),
+    "ANGLE": ("radian", "radians", "rad"),
+    "PRESSURE": ("pascal", "pa"),
+}
+#: Plausible SI ranges of the keys read here, from a scooter tire to a truck tire, each
+#: with a hint at the unit a value outside looks like (SPEC §8: refused, not guessed).
+PLAUSIBLE: dict[str, tuple[float, float, str]] = {
+    "UNLOADED_RADIUS": (0.1, 1.5, "m (mm? give metres: 394.3 mm is 0.3943)"),
+    "WIDTH": (0.02, 1.0, "m (mm? give metres: 255 mm is 0.255)"),
+    "NOMPRES": (2e4, 2e6, "Pa (kPa or bar? give Pa: 260 kPa is 260000)"),
+    "FNOMIN": (50.0, 2e5, "N (kN? give N: 6.75 kN is 6750)"),
+    "VERTICAL_STIFFNESS": (1e4, 1e8, "N/m (N/mm? give N/m: 300 N/mm is 300000)"),
+    "BELT_MASS": (0.1, 500.0, "kg"),
+    "BELT_IYY": (1e-3, 500.0, "kg m^2"),
+    "FREQ_LONG": (1.0, 1000.0, "Hz"),
+    "FREQ_WINDUP": (1.0, 1000.0, "Hz"),
+}
+
 _LINE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(.*?)\s*$")
 
 
@@ -70,7 +94,23 @@ def read_tir(path: str | Path) -> dict[str, dict[str, float | str]]:
             sections.setdefault(current, {})[key] = float(value)
         except ValueError:
             sections.setdefault(current, {})[key] = value
+    _check_units(sections)
     return sections
+
+
+def _check_units(sections: dict[str, dict[str, float | str]]) -> None:
+    """Refuse a file whose [UNITS] are not SI, and a key read here whose value lies
+    outside :data:`PLAUSIBLE` (a unit mistake), naming the entry and the unit."""
+    for entry, value in sections.get("UNITS", {}).items():
+        names = UNITS.get(entry)
+        if names is not None and str(value).strip().lower() not in names:
+            raise parameter_error(
+                f"UNITS.{entry}", value, f"'{names[0]}' (SI; convert the file to SI units)"
+            )
+    for key, (low, high, unit) in PLAUSIBLE.items():
+        v = tir_value(sections, key, "")
+        if isinstance(v, float) and math.isfinite(v) and v > 0 and not low <= v <= high:
+            raise parameter_error(key, v, f"{low:g}..{high:g} {unit}")
 
 
 def tir_value(sections: dict[str, dict[str, float | str]], key: str, section: str) -> Any:
