@@ -138,13 +138,41 @@ def test_tire_option_takes_toml_and_tir_alike(capsys, tmp_path, tire):
     assert f"{c.deflection:.6g} m" in out
 
 
-def test_frequencies_stay_positive_up_to_the_refusal(capsys, tire):
-    for v in ("0", "120", "300"):
-        assert main(["frequencies", "--speed-kmh", v]) == 0
+def _table(out):
+    """The frequency table printed by ``frequencies`` as {n: [4 values]}."""
+    rows = {}
+    for line in out.splitlines()[2:]:
+        parts = line.split()
+        if parts and parts[0].isdigit():
+            rows[int(parts[0])] = [float(x) for x in parts[1:]]
+    return rows
+
+
+def test_frequencies_are_reported_up_to_the_speed_bound(capsys, tire):
+    """The help's bound (400 km/h) holds: past omega = w0_1 (~338 km/h here) the n = 1
+    rotating-frame forward wave is w0_1 - omega < 0 (SPEC §3: S_1 = w0_1, a_1 = omega),
+    printed with its sign and a note naming that speed; the fixed-frame frequencies stay
+    positive with product w0_n^2."""
+    assert main(["frequencies", "--n-max", "6"]) == 0
+    rest = _table(capsys.readouterr().out)
+    w0 = {n: 2 * math.pi * rest[n][0] for n in rest}
+    assert rest[1][0] == pytest.approx(45.76, abs=0.01)  # SPEC §3's f_1
+    v_c = w0[1] * tire.free_radius * 3.6  # km/h, independent of units.KMH
+    for v in (120.0, 300.0, 330.0, 400.0):
+        assert main(["frequencies", "--n-max", "6", "--speed-kmh", f"{v:g}"]) == 0
         out = capsys.readouterr().out
-        assert "-" not in out.split("\n", 2)[2], out  # no negative frequency printed
-    # 400 km/h passes the speed bound but is past this tire's n = 1 critical speed
-    _fails(capsys, ["frequencies", "--speed-kmh", "400"], "critical speed")
+        rows = _table(out)
+        omega = v / 3.6 / tire.free_radius
+        assert rows[1][0] == pytest.approx((w0[1] - omega) / (2 * math.pi), abs=2e-6)
+        for n, (_, _, fix_fwd, fix_bwd) in rows.items():
+            assert fix_fwd > 0 and fix_bwd > 0
+            assert fix_fwd * fix_bwd == pytest.approx(rest[n][0] ** 2, rel=1e-5)
+        if v < v_c:
+            assert "note" not in out and all(min(r) > 0 for r in rows.values())
+        else:
+            assert rows[1][0] < 0 and all(min(r) > 0 for n, r in rows.items() if n != 1)
+            assert f"above {v_c:.4g} km/h" in out
+    _fails(capsys, ["frequencies", "--speed-kmh", "400.5"], "400")
 
 
 def test_contact_prints_values_with_units(capsys, tire):

@@ -323,7 +323,8 @@ def _frequencies_options(p: argparse.ArgumentParser) -> None:
 
 @command(
     "frequencies",
-    "print the ring's free-wave frequencies (Hz) per mode",
+    "print the ring's free-wave frequencies (Hz) per mode, in the rotating and the fixed"
+    " frame (SPEC §3)",
     _frequencies_options,
     add_tire,
 )
@@ -332,18 +333,23 @@ def frequencies(args: argparse.Namespace) -> None:
     omega = args.speed_kmh * units.KMH / tire.free_radius
     f = natural_frequencies(tire, n_max=args.n_max, omega=omega)
     cols = [c for c in f.columns if c != "n"]
-    low = f[cols].min(axis=1)
-    if (low < 0).any():
-        n = int(f.n[low < 0].iloc[0])
-        raise CliError(
-            f"--speed-kmh: {args.speed_kmh:g} km/h is above the critical speed of mode n = {n}"
-            " (a wave stands still there and its frequency changes sign): give a lower speed"
-        )
     print(
         f"free-wave frequencies (Hz) of {tire.name} at {args.speed_kmh:g} km/h"
         f" (omega = {omega:.4g} rad/s)"
     )
     _print_table(f.rename(columns={c: f"{c} (Hz)" for c in cols}))
+    if args.n_max >= 1 and f.f_rot_fwd[1] < 0:
+        # S_n^2 - a_n^2 = w0_n^2 + omega^2 n^2 ((n^2 - 1)^2 - 4) / (n^2 + 1)^2 (SPEC §3)
+        # vanishes only for n = 1 (S_1 = w0_1, a_1 = omega), at omega = w0_1; the
+        # fixed-frame frequencies, whose product is w0_n^2, never change sign.
+        w1 = 2.0 * math.pi * float(natural_frequencies(tire, n_max=1).f_rot_fwd[1])
+        v1 = w1 * tire.free_radius / units.KMH
+        print(
+            f"note: f_rot_fwd < 0 for n = 1: above {v1:.4g} km/h (omega = w0_1 ="
+            f" {w1:.4g} rad/s) the n = 1 forward wave runs backward relative to the tread"
+            " in the rotating frame; in the fixed frame both n = 1 waves stay at"
+            f" {w1 / (2.0 * math.pi):.4g} Hz and no frequency changes sign"
+        )
 
 
 def _contact_options(p: argparse.ArgumentParser) -> None:

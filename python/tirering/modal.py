@@ -41,7 +41,10 @@ def natural_frequencies(tire: Tire, n_max: int = 6, omega: float = 0.0) -> pd.Da
 
     Columns: n, f_rot_fwd, f_rot_bwd (rotating frame, S_n -/+ a_n) and f_fix_fwd,
     f_fix_bwd (fixed frame, (S_n - a_n) + n omega and (S_n + a_n) - n omega). The
-    fixed-frame backward wave turns negative above the mode's critical speed.
+    fixed-frame frequencies stay positive at every speed (their product is w0_n^2);
+    the one sign change is the rotating-frame forward wave of n = 1, S_1 - a_1 =
+    w0_1 - omega, which is negative (the wave runs backward relative to the tread)
+    above omega = w0_1.
     """
     d = _tirering.wave_frequencies(
         units.tire(tire), _modes("n_max", n_max, 0), _check_omega(omega, tire)
