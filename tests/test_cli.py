@@ -294,3 +294,52 @@ def test_progress_bars_only_on_a_terminal(monkeypatch):
     assert show_progress(args) is True
     args = build_parser().parse_args(["harmonics", "--runout-mm", "0.2", "--quiet"])
     assert show_progress(args) is False
+
+
+def _files(folder):
+    return sorted(p.relative_to(folder) for p in folder.rglob("*"))
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["frequencies", "--tire", "{d}"], "--tire"),
+        (["harmonics", "--case", "{d}"], "--case"),
+        (["montecarlo", "{d}", "--out", "{t}/o"], "study"),
+        (["identify", "{d}"], "measurements"),
+        (["identify", "{m}", "--known-runout", "{d}"], "--known-runout"),
+        (["fit", "{d}", "--out", "{t}/t.toml"], "TARGETS"),
+        (["fit", "--tir", "{d}", "--out", "{t}/t.toml"], "--tir"),
+        (["fit", "{m}", "--start", "{d}", "--out", "{t}/t.toml"], "--start"),
+    ],
+)
+def test_a_folder_given_for_an_input_file_is_named(capsys, tmp_path, argv, flag):
+    """Each input file flag answers a folder with "is a folder, not a file" (not "no such
+    file"), and nothing is written."""
+    d = tmp_path / "folder"
+    d.mkdir()
+    m = tmp_path / "m.csv"
+    m.write_text("speed_kmh,signal,order,peak_to_peak\n60,fz,1,10\n")
+    before = _files(tmp_path)
+    argv = [a.format(d=d, t=tmp_path, m=m) for a in argv]
+    _fails(capsys, argv, flag, "is a folder, not a file")
+    assert _files(tmp_path) == before
+
+
+def test_wrong_kinds_of_output_are_refused_before_any_work(capsys, tmp_path):
+    """A .tir flag given another file, a figure in a format matplotlib cannot write, a
+    study dataset onto an existing file or an unknown URL protocol: one error line,
+    nothing written."""
+    other = tmp_path / "t.toml"
+    other.write_text("[tire]\n")
+    m = tmp_path / "m.csv"
+    m.write_text("speed_kmh,signal,order,peak_to_peak\n60,fz,1,10\n")
+    study = Path(__file__).parents[1] / "examples" / "study.toml"
+    before = _files(tmp_path)
+    _fails(capsys, ["fit", "--tir", str(other), "--out", str(tmp_path / "o.toml")], "not a .tir")
+    _fails(capsys, ["identify", str(m), "--plot", str(tmp_path / "f.txt")], "--plot", ".png")
+    _fails(
+        capsys, ["montecarlo", str(study), "--out", str(m), "--n", "10"], "--out", "not a folder"
+    )
+    _fails(capsys, ["montecarlo", str(study), "--out", "nosuch://x/y", "--n", "10"], "nosuch")
+    assert _files(tmp_path) == before

@@ -205,9 +205,7 @@ def load_tire(path: str | None) -> Tire:
     paper's tire)."""
     if path is None:
         return Tire.paper_205_55r16()
-    p = Path(path)
-    if not p.is_file():
-        raise CliError(f"--tire: no such file: {path}")
+    p = _input_file("--tire", path)
     try:
         return Tire.from_file(p)
     except ParameterError as e:
@@ -220,15 +218,25 @@ def load_tire(path: str | None) -> Tire:
 
 def read_toml(flag: str, path: str) -> dict[str, Any]:
     """A TOML file as a dict; a missing, unreadable or invalid file is a CliError."""
-    p = Path(path)
-    if not p.is_file():
-        raise CliError(f"{flag}: no such file: {path}")
+    p = _input_file(flag, path)
     try:
         return tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as e:
         raise CliError(f"{flag}: {path} is not valid TOML: {e}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise CliError(f"{flag}: cannot read {path}: {e}") from None
+
+
+def _input_file(flag: str, path: str, suffix: str | None = None) -> Path:
+    """An input file that exists (not a folder) and, with ``suffix``, ends in it."""
+    p = Path(path)
+    if p.is_dir():
+        raise CliError(f"{flag}: {path} is a folder, not a file")
+    if not p.is_file():
+        raise CliError(f"{flag}: no such file: {path}")
+    if suffix is not None and p.suffix.lower() != suffix:
+        raise CliError(f"{flag}: {path} is not a {suffix} file")
+    return p
 
 
 def _writable(flag: str, path: str) -> Path:
@@ -249,6 +257,26 @@ def _check_figure_format(flag: str, path: Path) -> None:
     formats = FigureCanvasAgg(Figure()).get_supported_filetypes()
     if path.suffix.lower().lstrip(".") not in formats:
         raise CliError(f"{flag}: {path} must end in one of .{', .'.join(sorted(formats))}")
+
+
+def _dataset_folder(flag: str, path: str) -> str:
+    """The output dataset of a study: a URL whose protocol fsspec knows, or a local folder
+    (new or existing) whose parent exists (checked before any work)."""
+    if "://" in path:
+        import fsspec
+
+        protocol = path.split("://", 1)[0]
+        try:
+            fsspec.get_filesystem_class(protocol)
+        except (ValueError, ImportError) as e:
+            raise CliError(f"{flag}: {path}: protocol {protocol!r} is not available: {e}") from None
+        return path
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise CliError(f"{flag}: {path} is a file, not a folder for the dataset")
+    if not p.parent.is_dir():
+        raise CliError(f"{flag}: folder does not exist: {p.parent}")
+    return path
 
 
 def _print_table(df: pd.DataFrame) -> None:
@@ -323,8 +351,7 @@ def _frequencies_options(p: argparse.ArgumentParser) -> None:
 
 @command(
     "frequencies",
-    "print the ring's free-wave frequencies (Hz) per mode, in the rotating and the fixed"
-    " frame (SPEC §3)",
+    "print the ring's free-wave frequencies (Hz) per mode, in the rotating and the fixed frame",
     _frequencies_options,
     add_tire,
 )
@@ -814,11 +841,8 @@ def _montecarlo_options(p: argparse.ArgumentParser) -> None:
 def montecarlo(args: argparse.Namespace) -> None:
     from . import montecarlo as mc
 
-    if not Path(args.study).is_file():
-        raise CliError(f"study: no such file: {args.study}")
-    out = Path(args.out)
-    if "://" not in args.out and not out.parent.is_dir():
-        raise CliError(f"--out: folder does not exist: {out.parent}")
+    _input_file("study", args.study)
+    out = Path(_dataset_folder("--out", args.out))
     study = mc.Study.from_toml(args.study)
     result = mc.run(
         study,
@@ -973,8 +997,7 @@ def identify_command(args: argparse.Namespace) -> None:
     }
     if "plot" in outs:
         _check_figure_format("--plot", outs["plot"])
-    if not Path(args.measurements).is_file():
-        raise CliError(f"measurements: no such file: {args.measurements}")
+    _input_file("measurements", args.measurements)
     tire = load_tire(args.tire)
     try:
         table = pd.read_csv(args.measurements)
@@ -997,9 +1020,7 @@ def identify_command(args: argparse.Namespace) -> None:
         path = getattr(args, key)
         if path is None:
             continue
-        if not Path(path).is_file():
-            raise CliError(f"{flag}: no such file: {path}")
-        r = Runout.from_csv(path)
+        r = Runout.from_csv(_input_file(flag, path))
         known.append(r if key == "known_runout" else Case(rim_runout=r))
     if args.known_unbalance_kg is not None:
         known.append(Unbalance(args.known_unbalance_kg, angle_deg=args.known_unbalance_angle_deg))
@@ -1074,9 +1095,9 @@ def _fit_options(p: argparse.ArgumentParser) -> None:
 def _start_tire(text: str) -> Tire:
     if text == "paper":
         return Tire.paper_205_55r16()
-    p = Path(text)
-    if not p.is_file():
+    if not Path(text).exists():
         raise CliError(f"--start: not 'paper' and no such file: {text}")
+    p = _input_file("--start", text)
     try:
         return Tire.from_file(p)
     except ParameterError as e:
@@ -1104,13 +1125,10 @@ def fit(args: argparse.Namespace) -> None:
     if args.tir is not None:
         if args.free is not None or args.drum_radius is not None:
             raise CliError("--free and --drum-radius go with TARGETS.csv, not with --tir")
-        tir = Path(args.tir)
-        if not tir.is_file() or tir.suffix.lower() != ".tir":
-            raise CliError(f"--tir: no such .tir file: {args.tir}")
+        tir = _input_file("--tir", args.tir, ".tir")
         result = fit_tir(tir, start, progress=progress)
     else:
-        if not Path(args.targets).is_file():
-            raise CliError(f"TARGETS: no such file: {args.targets}")
+        _input_file("TARGETS", args.targets)
         free = None
         if args.free is not None:
             free = [f.strip() for f in args.free.split(",")]
