@@ -220,3 +220,34 @@ def test_linear_model_cache_is_bounded_and_hits_do_not_grow_it():
     size, *counts = map(int, out.stdout.split())
     assert size == 64
     assert counts == [0, 1, 1, 2, size, size, size]
+
+
+@pytest.mark.parametrize(
+    ("call", "parameter"),
+    [
+        (lambda t: tr.load_deflection(t, []), "loads"),
+        (lambda t: tr.load_deflection(t, iter([])), "loads"),
+        (lambda t: tr.load_deflection(t, [4000.0], windw=0.3), "windw"),
+        (lambda t: tr.load_deflection(t, [4000.0], loaded_radius=0.3), "loaded_radius"),
+        (lambda t: tr.simulate_cases(t, 50.0, []), "cases"),
+        (lambda t: tr.tread_kinematics(t, [], 0.3, 0.31), "phi"),
+        (lambda t: tr.tread_kinematics(t, "a", 0.3, 0.31), "phi"),
+        (lambda t: tr.tread_kinematics(t, [0.0], 0.3, 0.31, u_b=["x"]), "u_b"),
+    ],
+)
+def test_empty_and_foreign_inputs_are_parameter_errors(tire, call, parameter):
+    """Empty sequences, strings for numbers and keywords a call does not take are
+    ParameterErrors naming the input, not an empty result or a foreign exception."""
+    with pytest.raises(tr.ParameterError) as e:
+        call(tire)
+    assert e.value.parameter == parameter
+    assert e.value.allowed
+
+
+def test_load_deflection_passes_the_contact_keywords_on(tire):
+    """The keywords load_deflection accepts are solve_contact's: a coarser grid reaches
+    the contact (fewer nodes, the same load)."""
+    fine = tr.load_deflection(tire, [4000.0])
+    coarse = tr.load_deflection(tire, [4000.0], node_spacing=0.004)
+    assert coarse.deflection[0] == pytest.approx(fine.deflection[0], rel=0.02)
+    assert coarse.deflection[0] != fine.deflection[0]

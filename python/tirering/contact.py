@@ -3,6 +3,7 @@ solve, load–deflection table and the tread law on its own."""
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -200,6 +201,17 @@ def load_deflection(
     step = require_real("step", step, "finite and > 0 m", lambda v: v > 0)
     if isinstance(loads, str) or not isinstance(loads, Iterable):
         raise parameter_error("loads", loads, "a sequence of loads (N)")
+    loads = list(loads)
+    if not loads:
+        raise parameter_error("loads", loads, "at least one load (N)")
+    allowed = [
+        k
+        for k, p in inspect.signature(solve_contact).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and k not in ("loaded_radius", "omega", "speed_kmh")
+    ]
+    for key in options:
+        if key not in allowed:
+            raise parameter_error(key, key, f"a keyword of solve_contact: {', '.join(allowed)}")
     rows = []
     for load in loads:
         c = solve_contact(tire, load, omega=omega, **options)
@@ -239,14 +251,20 @@ def tread_kinematics(
     ``beta`` (like ``phi``; zero if not given). A node is in contact where ``u_s < h0``.
     ``window`` only sets the bound on the drum radius."""
     tire = units.tire(tire)
-    shape = np.shape(phi)
-    ph = np.atleast_1d(np.asarray(phi, dtype=float)).ravel()
-    if not np.all(np.isfinite(ph)):
-        raise parameter_error("phi", phi, "finite angles (rad)")
+    try:
+        shape = np.shape(phi)
+        ph = np.atleast_1d(np.asarray(phi, dtype=float)).ravel()
+    except (TypeError, ValueError):
+        raise parameter_error("phi", phi, "finite angles (rad)") from None
+    if ph.size == 0 or not np.all(np.isfinite(ph)):
+        raise parameter_error("phi", phi, "finite angles (rad), at least one")
     cols = {}
     for name, v in (("u_b", u_b), ("v_b", v_b), ("beta", beta)):
         if v is not None:
-            arr = np.asarray(v, dtype=float)
+            try:
+                arr = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise parameter_error(name, v, "finite values, one per angle") from None
             if arr.size not in (1, ph.size) or not np.all(np.isfinite(arr)):
                 raise parameter_error(name, v, "finite values, one per angle")
             cols[name] = np.ascontiguousarray(np.broadcast_to(arr.ravel(), ph.shape))

@@ -383,6 +383,8 @@ def _run_cases(
     _check_steps(tire, speed, opts)
     if isinstance(cases, Case | str) or not isinstance(cases, Sequence):
         raise parameter_error("cases", cases, "a sequence of tirering.Case")
+    if not cases:
+        raise parameter_error("cases", cases, "at least one tirering.Case")
     checked: list[Case | Exception] = []
     for c in cases:
         if not isinstance(c, Case):
