@@ -272,15 +272,21 @@ class _Model:
     def values(self, tire: Tire) -> np.ndarray:
         """Model value of every target row (raises the core's errors)."""
         coupled: dict[tuple[float, float], dict[str, Any]] = {}
-        for load, speed in self.coupled:
-            s = self._call(_tirering.rolling_setup, tire, load, speed * KMH)
-            coupled[(load, speed)] = {
-                "deflection": tire.R + tire.h0 - float(s["loaded_radius"]),
-                "vertical_stiffness": float(s["tangent_vertical_stiffness"]),
-                "contact_length": float(s["contact_length"]),
-                "effective_radius": float(s["effective_radius"]),
-                "freqs": np.sort(np.asarray(s["coupled_frequencies_hz"], dtype=float)),
-            }
+        if self.coupled:  # every (load, speed) in one parallel core call
+            points = self._call(
+                _tirering.static_points,
+                tire,
+                [load for load, _ in self.coupled],
+                [speed * KMH for _, speed in self.coupled],
+            )
+            for key, s in zip(self.coupled, points, strict=True):
+                coupled[key] = {
+                    "deflection": tire.R + tire.h0 - float(s["loaded_radius"]),
+                    "vertical_stiffness": float(s["tangent_vertical_stiffness"]),
+                    "contact_length": float(s["contact_length"]),
+                    "effective_radius": float(s["effective_radius"]),
+                    "freqs": np.asarray(s["coupled_frequencies_hz"], dtype=float),
+                }
         ring = {
             key: self._ring(tire, key[0], key[1], key in self.ring_tangent) for key in self.ring
         }

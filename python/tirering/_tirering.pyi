@@ -26,6 +26,7 @@ __all__ = [
     "min_drum_radius",
     "fourier_from_samples",
     "rolling_setup",
+    "static_points",
     "simulate_cases",
     "montecarlo_batch",
     "linear_response",
@@ -140,6 +141,12 @@ def rolling_setup(
     speed: float,
     **options: Unpack[_ContactOptions],
 ) -> dict[str, Any]: ...
+def static_points(
+    tire: Any,
+    loads: list[float],
+    speeds: list[float],
+    **options: Unpack[_ContactOptions],
+) -> list[dict[str, Any]]: ...
 def simulate_cases(
     tire: Any,
     load: float,

@@ -3,7 +3,8 @@
 //!
 //! Rooms: [`params`] (the tire), [`modal`] (ring modes and waves), [`flexibility`]
 //! (the steady-state kernel), [`contact`] (flat-road contact: tread law, solvers,
-//! drivers), [`setup`] (the coupled static state), [`rolling`] (the time loop),
+//! drivers), [`setup`] (the coupled static state; [`static_sweep`] several loads at
+//! once), [`rolling`] (the time loop),
 //! [`linear`] (the fast steady-state solver), [`montecarlo`], [`error`].
 
 pub mod contact;
@@ -24,4 +25,5 @@ pub mod nonuniformity;
 pub mod rigid_ring;
 pub mod rolling;
 pub mod setup;
+pub mod static_sweep;
 pub mod uniformity;

@@ -34,3 +34,5 @@ pub const MAX_SPEEDS: usize = 1000;
 pub const MAX_THREADS: usize = 1024;
 /// Most samples of a sampled run-out or stiffness trace.
 pub const MAX_TRACE_SAMPLES: usize = 1_000_000;
+/// Most (load, speed) points of one batch of coupled static states.
+pub const MAX_STATIC_POINTS: usize = 1000;

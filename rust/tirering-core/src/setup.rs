@@ -367,8 +367,30 @@ impl Setup {
     }
 
     /// Tangent vertical stiffness of the coupled static state at the fixed spindle,
-    /// -dF_z/dR_l by a central difference of [`Setup::static_at_spindle`] (N/m).
+    /// -dF_z/dR_l (N/m), by implicit differentiation of the equilibrium
+    /// `F_c(R_l + z_b, x_b, theta_b) = K q` with R_e and omega held: the spindle height
+    /// enters the contact as the road distance, like z_b, so
+    /// `dq/dR_l = -(J - K)^-1 J e_z` and `k = -k_bz dz_b/dR_l`, with J the setup's
+    /// contact Jacobian. [`Setup::tangent_vertical_stiffness_by_differences`] is the
+    /// independent check (two coupled equilibria).
     pub fn tangent_vertical_stiffness(&self) -> Result<f64> {
+        let k = Matrix3::from_diagonal(&Vector3::new(
+            self.tire.k_bx,
+            self.tire.k_bz,
+            self.tire.k_bt,
+        ));
+        let column = self.jacobian.column(1).into_owned();
+        let dq = (self.jacobian - k)
+            .try_inverse()
+            .map(|inv| inv * column)
+            .filter(|dq| dq.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| Error::invalid("k_bz", self.tire.k_bz, "a regular coupled stiffness"))?;
+        Ok(self.tire.k_bz * dq[1])
+    }
+
+    /// [`Setup::tangent_vertical_stiffness`] by a central difference of
+    /// [`Setup::static_at_spindle`] (N/m): the test reference of the implicit form.
+    pub fn tangent_vertical_stiffness_by_differences(&self) -> Result<f64> {
         let h = 2e-6;
         let up = self.static_at_spindle(self.loaded_radius + h)?;
         let down = self.static_at_spindle(self.loaded_radius - h)?;

@@ -40,6 +40,7 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(contact::min_drum_radius, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::fourier_from_samples, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::rolling_setup, m)?)?;
+    m.add_function(wrap_pyfunction!(rolling::static_points, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::simulate_cases, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo::montecarlo_batch, m)?)?;
     m.add_function(wrap_pyfunction!(linear::linear_response, m)?)?;

@@ -10,6 +10,7 @@ use crate::error::{self, IntoPyResult};
 use crate::tire::tire_from_py;
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
 use tirering_core::rolling::{self, Setup, Simulation};
+use tirering_core::static_sweep;
 
 /// Cosine and sine coefficient arrays.
 type CosSin<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
@@ -158,6 +159,51 @@ pub fn rolling_setup<'py>(
         w.iter().map(|x| x / (2.0 * std::f64::consts::PI)).collect(),
     )?;
     Ok(out.into_dict())
+}
+
+/// Coupled static states of `tire` at every (`loads[i]` N, `speeds[i]` m/s), solved in
+/// parallel in one call with the GIL released (the model side of a fit's spindle
+/// targets). Returns one dict per point, in order: load, speed, loaded_radius,
+/// effective_radius, contact_length, tangent_vertical_stiffness (N/m, as
+/// `rolling_setup`) and coupled_frequencies_hz (ascending). The first failing point
+/// raises. `**options` are the contact keywords of `CONTACT_DEFAULTS`.
+#[pyfunction]
+#[pyo3(signature = (tire, loads, speeds, **options))]
+pub fn static_points<'py>(
+    py: Python<'py>,
+    tire: &Bound<'py, PyAny>,
+    loads: Vec<f64>,
+    speeds: Vec<f64>,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let t = tire_from_py(tire)?;
+    let kw = Options::new(py, options)?;
+    let opts = kw.contact()?;
+    kw.finish()?;
+    if speeds.len() != loads.len() {
+        return Err(error::to_pyerr(tirering_core::Error::invalid(
+            "speeds",
+            speeds.len() as f64,
+            format!("one speed per load ({} loads)", loads.len()),
+        )));
+    }
+    let points: Vec<(f64, f64)> = loads.into_iter().zip(speeds).collect();
+    let rows = detached(py, || static_sweep::static_points(&t, &points, &opts))?;
+    let out = PyList::empty(py);
+    for r in rows {
+        let d = Out::new(py);
+        d.scalars(&[
+            ("load", r.load),
+            ("speed", r.speed),
+            ("loaded_radius", r.loaded_radius),
+            ("effective_radius", r.effective_radius),
+            ("contact_length", r.contact_length),
+            ("tangent_vertical_stiffness", r.tangent_vertical_stiffness),
+        ])?
+        .array("coupled_frequencies_hz", r.coupled_frequencies_hz.to_vec())?;
+        out.append(d.into_dict())?;
+    }
+    Ok(out)
 }
 
 /// Simulate non-uniformity cases (a list of dicts) on one coupled setup at `speed`
