@@ -121,9 +121,7 @@ def _q_fz2(values: dict[str, float], shared: str) -> float:
         assert m is not None, name
         return float(m.group(1))
 
-    ratio = (
-        values["VERTICAL_STIFFNESS"] * values["UNLOADED_RADIUS"] / values["FNOMIN"]
-    ) / (
+    ratio = (values["VERTICAL_STIFFNESS"] * values["UNLOADED_RADIUS"] / values["FNOMIN"]) / (
         key("VERTICAL_STIFFNESS", shared) * key("UNLOADED_RADIUS", shared) / key("FNOMIN", shared)
     )
     return round(key("Q_FZ2", shared) * ratio**2, 4)
