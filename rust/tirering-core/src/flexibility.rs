@@ -118,36 +118,45 @@ fn modal_factors(tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<
 }
 
 fn block_from_factors(f: &ModalFactors, radius: f64, delta: f64) -> Matrix3<f64> {
-    let (mut uu, mut uv, mut ub) = (0.0, 0.0, 0.0);
-    let (mut vv, mut vb, mut vu) = (0.0, 0.0, 0.0);
-    let mut bb = 0.0;
+    let [mut nnc, mut ns, mut nps, mut c, mut pc, mut ppc] = [0.0; 6];
     for i in 0..f.n.len() {
         let n = f.n[i];
-        let a = f.amp[i];
-        let (s, c) = (-n * delta + f.chi[i]).sin_cos();
+        let (s, co) = (-n * delta + f.chi[i]).sin_cos();
         let p = 1.0 - n * n;
-        let ac = a * c;
-        let as_ = a * s;
-        uu += n * n * ac;
-        uv -= n * as_;
-        ub -= n * p * as_;
-        vu += n * as_;
-        vv += ac;
-        vb += p * ac;
-        bb += p * p * ac;
+        let (ac, as_) = (f.amp[i] * co, f.amp[i] * s);
+        nnc += n * n * ac;
+        ns += n * as_;
+        nps += n * p * as_;
+        c += ac;
+        pc += p * ac;
+        ppc += p * p * ac;
     }
+    block_from_sums(nnc, ns, nps, c, pc, ppc, radius)
+}
+
+/// The block from its modal sums: `sum A n^2 cos`, `sum A n sin`, `sum A n (1-n^2) sin`,
+/// `sum A cos`, `sum A (1-n^2) cos`, `sum A (1-n^2)^2 cos` of `psi = chi_n - n delta`.
+fn block_from_sums(
+    nnc: f64,
+    ns: f64,
+    nps: f64,
+    c: f64,
+    pc: f64,
+    ppc: f64,
+    radius: f64,
+) -> Matrix3<f64> {
     // beta = sum (1 - n^2) v_n / R: its row is the v row weighted by (1 - n^2)/R,
     // which for the u and v columns equals the v-row entries of the beta column.
     Matrix3::new(
-        uu,
-        uv,
-        ub,
-        vu,
-        vv,
-        vb,
-        -ub / radius, // sum A n (1-n^2) sin(psi) / R
-        vb / radius,
-        bb / radius,
+        nnc,
+        -ns,
+        -nps,
+        ns,
+        c,
+        pc,
+        nps / radius, // sum A n (1-n^2) sin(psi) / R
+        pc / radius,
+        ppc / radius,
     )
 }
 
@@ -189,14 +198,51 @@ impl Kernel {
     ) -> Result<Kernel> {
         let f = modal_factors(tire, omega, n_min, n_max)?;
         let len = grid.len;
-        let mut blocks = Vec::with_capacity(2 * len - 1);
-        for i in 0..2 * len - 1 {
-            if i % 64 == 0 {
+        // Per mode, cos(n delta) and sin(n delta) at delta = d dphi, d = 0..len, by the
+        // angle-addition recurrence (re-seeded exactly every RESEED steps, so the
+        // rounding it accumulates stays ~1e-15), and both blocks +-delta from them:
+        // cos(chi - n delta) = cos chi cos n delta + sin chi sin n delta, etc. The sums
+        // over n run in the same order as `block_from_factors`.
+        const RESEED: usize = 16;
+        let mut sums = vec![[0.0_f64; 6]; 2 * len - 1];
+        for i in 0..f.n.len() {
+            if i % 16 == 0 {
                 crate::interrupt::check()?;
             }
-            let d = i as f64 - (len as f64 - 1.0);
-            blocks.push(block_from_factors(&f, tire.r, d * grid.dphi));
+            let n = f.n[i];
+            let a = f.amp[i];
+            let p = 1.0 - n * n;
+            let (sx, cx) = f.chi[i].sin_cos();
+            let (sa, ca) = (a * sx, a * cx);
+            let (s1, c1) = (n * grid.dphi).sin_cos();
+            let (mut sn, mut cn) = (0.0_f64, 1.0_f64);
+            for d in 0..len {
+                if d % RESEED == 0 && d > 0 {
+                    (sn, cn) = (n * d as f64 * grid.dphi).sin_cos();
+                }
+                // a cos(chi -+ n delta), a sin(chi -+ n delta) for delta = +-d dphi
+                let plus = (ca * cn + sa * sn, sa * cn - ca * sn);
+                let minus = (ca * cn - sa * sn, sa * cn + ca * sn);
+                let mut add = |k: usize, (ac, as_): (f64, f64)| {
+                    let acc = &mut sums[k];
+                    acc[0] += n * n * ac;
+                    acc[1] += n * as_;
+                    acc[2] += n * p * as_;
+                    acc[3] += ac;
+                    acc[4] += p * ac;
+                    acc[5] += p * p * ac;
+                };
+                add(len - 1 + d, plus);
+                if d > 0 {
+                    add(len - 1 - d, minus);
+                }
+                (sn, cn) = (sn * c1 + cn * s1, cn * c1 - sn * s1);
+            }
         }
+        let blocks = sums
+            .iter()
+            .map(|&[nnc, ns, nps, c, pc, ppc]| block_from_sums(nnc, ns, nps, c, pc, ppc, tire.r))
+            .collect();
         Ok(Kernel {
             len,
             blocks,
@@ -287,6 +333,29 @@ mod tests {
             let a = modal_block(&t, 0.0, delta, 0, 100).unwrap() * s;
             let b = modal_block(&t, 0.0, -delta, 0, 100).unwrap() * s;
             assert!((a - b.transpose()).amax() < 1e-12 * a.amax());
+        }
+    }
+
+    #[test]
+    fn kernel_blocks_equal_the_direct_modal_sum() {
+        // the recurrence for cos(n delta), sin(n delta) against one sin_cos per mode
+        // and block, every block of the default grid, both senses of rotation
+        let t = Tire::paper_205_55r16();
+        let g = Grid::window(0.4, 0.002, t.r).unwrap();
+        for (omega, n_min, n_max) in [(0.0, 0, 100), (102.0, 2, 100), (-61.0, 0, 300)] {
+            let k = Kernel::build(&t, omega, &g, n_min, n_max).unwrap();
+            let scale = k.to_dense().amax();
+            let mut worst = 0.0_f64;
+            for j in 0..g.len {
+                let direct = modal_block(&t, omega, g.phi(j) - g.phi(0), n_min, n_max).unwrap();
+                worst = worst.max((k.block(j, 0) - direct).amax());
+                let direct = modal_block(&t, omega, g.phi(0) - g.phi(j), n_min, n_max).unwrap();
+                worst = worst.max((k.block(0, j) - direct).amax());
+            }
+            assert!(
+                worst < 1e-13 * scale,
+                "omega {omega}: {worst:e} of {scale:e}"
+            );
         }
     }
 

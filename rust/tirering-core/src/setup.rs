@@ -5,11 +5,11 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::contact::bordered::Free;
+use crate::contact::bordered::{Free, speed_fixed_point};
 use crate::contact::driver::solution_of;
 use crate::contact::{
-    ContactOptions, ContactSolution, ContactState, Control, Method, Prepared, Road, RollingRadius,
-    TipShift, solve_prepared,
+    ContactOptions, ContactProblem, ContactSolution, ContactState, Control, Method, Prepared, Road,
+    RollingRadius, TipShift, solve_prepared,
 };
 use crate::error::{Error, Result, non_negative, positive};
 use crate::params::Tire;
@@ -83,8 +83,7 @@ impl Setup {
         opts: &ContactOptions,
     ) -> Result<Option<Setup>> {
         let free_radius = tire.free_radius();
-        let mut omega = speed / free_radius;
-        let mut prepared = Prepared::new(tire, omega, 2, opts)?;
+        let mut prepared = Prepared::new(tire, speed / free_radius, 2, opts)?;
         // first guess: the ring's point-load stiffness, as the nested load control
         let deflection = load * prepared.kernel.block(0, 0)[(0, 0)] / tire.r;
         let mut road = Road::new(
@@ -98,47 +97,42 @@ impl Setup {
             belt: Some((tire.k_bx, tire.k_bt)),
         };
         let mut state = ContactState::undeformed(prepared.grid.len);
-        let mut cache = None;
-        let (mut total, mut last) = (0, 0);
-        let mut converged = false;
-        for _ in 0..=60 {
-            let problem = prepared.problem(tire.r);
-            let Ok(report) = problem.solve_bordered(
-                &mut road,
-                &mut state,
-                free,
-                opts.tol,
-                opts.max_iterations,
-                &mut cache,
-            ) else {
-                return Ok(None);
-            };
-            total += report.iterations;
-            last = report.iterations;
-            if road.drum_radius.is_some() {
-                // On a drum the slip s = shift.x + shift.arc splits into the drum's
-                // translation -x_b and the arc shift -R theta_b: keep s, set x_b from
-                // this solve's F_x (a fixed point contracting by ~(a/R_d)^2).
-                let x_b = -solution_of(&problem, &road, &state, omega, tire, 0, 0).fx / tire.k_bx;
-                let s = road.shift.x + road.shift.arc;
-                if (road.shift.x + x_b).abs() > 1e-15 {
-                    road.shift = TipShift {
-                        x: -x_b,
-                        arc: s + x_b,
-                    };
-                    continue;
-                }
+        // On a drum the slip s = shift.x + shift.arc splits into the drum's
+        // translation -x_b and the arc shift -R theta_b: keep s, set x_b from each
+        // solve's F_x (a fixed point contracting by ~(a/R_d)^2).
+        let split_on_drum = |problem: &ContactProblem, road: &mut Road, state: &ContactState| {
+            if road.drum_radius.is_none() {
+                return false;
             }
-            let new_omega = speed / road.effective_radius;
-            if (new_omega - omega).abs() <= 1e-12 * omega {
-                converged = true;
-                break;
+            let omega = problem.kernel.omega;
+            let x_b = -solution_of(problem, road, state, omega, tire, 0, 0).fx / tire.k_bx;
+            let s = road.shift.x + road.shift.arc;
+            if (road.shift.x + x_b).abs() > 1e-15 {
+                road.shift = TipShift {
+                    x: -x_b,
+                    arc: s + x_b,
+                };
+                return true;
             }
-            omega = new_omega;
-            prepared.set_speed(tire, omega, 2, opts.n_max)?;
-        }
+            false
+        };
+        let Some((total, last)) = speed_fixed_point(
+            &mut prepared,
+            tire,
+            speed,
+            2,
+            opts,
+            &mut road,
+            &mut state,
+            free,
+            60,
+            split_on_drum,
+        )?
+        else {
+            return Ok(None);
+        };
         let problem = prepared.problem(tire.r);
-        if !converged || !problem.is_clean(&road, &state) {
+        if !problem.is_clean(&road, &state) {
             return Ok(None);
         }
         let Some(sens) = problem.sensitivities(&road, &state) else {

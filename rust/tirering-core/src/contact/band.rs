@@ -21,7 +21,8 @@ pub struct BandSolver {
     t_bb: DMatrix<f64>,
     /// T of the band in f32 for `du = T dq` in the time loop: the error this leaves
     /// in `u = T q` is linear in the drift of q since the last rebuild (< 1e-11 m
-    /// here), not cumulative, and far below the 1e-10 m tolerance.
+    /// here), not cumulative, and far below the 1e-10 m tolerance. (Its sums stay in
+    /// f64: f32 sums would add up over the steps and moved the harmonics by 2e-6.)
     t_fast: MatF32,
     sin_cos_phi: Vec<(f64, f64)>,
     /// `J^-1` in f32: the chord iteration only needs an approximate inverse (the
@@ -33,6 +34,8 @@ pub struct BandSolver {
     u: DVector<f64>,
     history: Vec<(DVector<f64>, DVector<f64>)>,
     r: DVector<f64>,
+    /// `r` in f32 for `J^-1 r`.
+    r32: Vec<f32>,
     dq: DVector<f64>,
     du: DVector<f64>,
     jacs: Vec<Matrix3<f64>>,
@@ -83,6 +86,7 @@ impl BandSolver {
             u: DVector::zeros(0),
             history: Vec::new(),
             r: DVector::zeros(0),
+            r32: Vec::new(),
             dq: DVector::zeros(0),
             du: DVector::zeros(0),
             jacs: Vec::new(),
@@ -170,24 +174,37 @@ impl BandSolver {
             0 => {}
             1 => {
                 let (q1, u1) = &h[h.len() - 2];
-                self.q = &self.q * 2.0 - q1;
-                self.u = &self.u * 2.0 - u1;
+                for (x, x1) in self.q.iter_mut().zip(q1.iter()) {
+                    *x = *x * 2.0 - x1;
+                }
+                for (x, x1) in self.u.iter_mut().zip(u1.iter()) {
+                    *x = *x * 2.0 - x1;
+                }
             }
             _ => {
                 // q_{n+1} = 3 q_n - 3 q_{n-1} + q_{n-2}; u is linear in q, so the same
                 let (q1, u1) = &h[h.len() - 2];
                 let (q2, u2) = &h[h.len() - 3];
-                self.q = &self.q * 3.0 - q1 * 3.0 + q2;
-                self.u = &self.u * 3.0 - u1 * 3.0 + u2;
+                for ((x, x1), x2) in self.q.iter_mut().zip(q1.iter()).zip(q2.iter()) {
+                    *x = *x * 3.0 - x1 * 3.0 + x2;
+                }
+                for ((x, x1), x2) in self.u.iter_mut().zip(u1.iter()).zip(u2.iter()) {
+                    *x = *x * 3.0 - x1 * 3.0 + x2;
+                }
             }
         }
     }
 
     fn remember(&mut self) {
         if self.history.len() == 3 {
-            self.history.remove(0);
+            // reuse the oldest entry's storage
+            let mut oldest = self.history.remove(0);
+            oldest.0.copy_from(&self.q);
+            oldest.1.copy_from(&self.u);
+            self.history.push(oldest);
+        } else {
+            self.history.push((self.q.clone(), self.u.clone()));
         }
-        self.history.push((self.q.clone(), self.u.clone()));
     }
 
     /// Forces, Jacobians and the residual `Q - Q(U)` on the band, on the active set
@@ -204,7 +221,7 @@ impl BandSolver {
         for i in 0..nb {
             let j = self.lo + i;
             let u = self.u.fixed_rows::<3>(3 * i).into_owned();
-            let f = problem.forces(road, j, &u);
+            let f = problem.forces_at(road, j, self.sin_cos_phi[i], &u, false);
             let qi = self.q.fixed_rows::<3>(3 * i).into_owned();
             self.active[i] = match guarded {
                 Some(set) => set[i],
@@ -212,7 +229,6 @@ impl BandSolver {
             };
             if self.active[i] {
                 self.r.fixed_rows_mut::<3>(3 * i).copy_from(&(qi - f.q));
-                self.jacs[i] = f.jac;
                 self.force += node_resultant_at(self.sin_cos_phi[i], problem.radius, &u, &f);
             } else {
                 self.r.fixed_rows_mut::<3>(3 * i).copy_from(&qi);
@@ -223,8 +239,16 @@ impl BandSolver {
         Some((self.lo + first, self.lo + last))
     }
 
-    fn refresh(&mut self, radius: f64) -> Result<()> {
+    /// Rebuild `J^-1` at the iterate of the last evaluation, its active set held.
+    fn refresh(&mut self, problem: &ContactProblem, road: &Road) -> Result<()> {
+        let radius = problem.radius;
         let nb = self.hi - self.lo + 1;
+        for i in (0..nb).filter(|&i| self.active[i]) {
+            let u = self.u.fixed_rows::<3>(3 * i).into_owned();
+            self.jacs[i] = problem
+                .forces_at(road, self.lo + i, self.sin_cos_phi[i], &u, true)
+                .jac;
+        }
         let mut jm = DMatrix::<f64>::identity(3 * nb, 3 * nb);
         for i in 0..nb {
             if self.active[i] {
@@ -242,6 +266,17 @@ impl BandSolver {
         self.j_active = self.active.clone();
         self.refreshes += 1;
         Ok(())
+    }
+
+    /// The chord correction `dq = J^-1 r` in f32 arithmetic (`J^-1` is approximate
+    /// anyway: its rounding only changes the contraction of the iteration), and
+    /// `du = T dq` with f64 sums (`u = T q` holds to roundoff).
+    fn correction(&mut self, m3: usize) {
+        self.r32.clear();
+        self.r32.extend(self.r.iter().map(|&v| v as f32));
+        self.pj.gemv_top_f32(m3, &self.r32, self.dq.as_mut_slice());
+        self.t_fast
+            .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
     }
 
     /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for this road and tread.
@@ -340,19 +375,13 @@ impl BandSolver {
             }
             let m3 = 3 * (self.hi - self.lo + 1);
             if self.pj.is_empty() || self.active != self.j_active {
-                self.refresh(problem.radius)?;
+                self.refresh(problem, road)?;
             }
-            self.pj
-                .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
-            self.t_fast
-                .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
+            self.correction(m3);
             let mut m = max_scaled(self.du.as_slice(), problem.radius);
             if it >= 2 && m > 0.3 * last_du {
-                self.refresh(problem.radius)?;
-                self.pj
-                    .gemv_top(m3, self.r.as_slice(), self.dq.as_mut_slice());
-                self.t_fast
-                    .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
+                self.refresh(problem, road)?;
+                self.correction(m3);
                 m = max_scaled(self.du.as_slice(), problem.radius);
             }
             if same_set && last_du.is_finite() && last_du > 0.0 {

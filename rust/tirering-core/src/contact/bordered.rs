@@ -27,9 +27,10 @@
 //! adjoint solve with three right-hand sides instead of forty perturbed contact
 //! solves.
 
-use nalgebra::{DMatrix, DVector, Dyn, LU, Matrix3, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::error::Result;
+use crate::linalg::Lu;
 use crate::machine::Direction;
 use crate::params::Tire;
 
@@ -188,7 +189,7 @@ pub struct BorderedReport {
 pub struct Factorisation {
     active: Vec<bool>,
     globals: Vec<Global>,
-    lu: LU<f64, Dyn, Dyn>,
+    lu: Lu,
     h: Vec<Matrix3<f64>>,
     weights: Vec<Vec<(usize, Vector3<f64>)>>,
     /// Generalised forces of the active nodes at the last iterate (U = T Q).
@@ -437,7 +438,7 @@ impl<'a> ContactProblem<'a> {
                 *cache = Some(Factorisation {
                     active: active.clone(),
                     globals: globals.clone(),
-                    lu: a.lu(),
+                    lu: Lu::new(&a),
                     h: lin
                         .iter()
                         .map(|l| l.d_q.fixed_columns::<3>(0).into_owned())
@@ -565,8 +566,7 @@ impl<'a> ContactProblem<'a> {
             }
         }
         // adjoint: (I - H T)^T W = G^T, so that dF/dp = dF/dp|_direct + W^T dQ/dp
-        let lu = a.transpose().lu();
-        let w = lu.solve(&g.transpose())?;
+        let w = Lu::new_transposed(&a).solve_matrix(&g.transpose())?;
         let mut s = Sensitivities {
             distance: Vector3::zeros(),
             tip_shift: Vector3::zeros(),
@@ -601,7 +601,7 @@ pub(super) fn solve_contact_bordered(
     tire: &Tire,
     control: Control,
     rolling: RollingRadius,
-    mut omega: f64,
+    omega: f64,
     v_lin: Option<f64>,
     opts: &ContactOptions,
 ) -> Result<Option<ContactSolution>> {
@@ -632,9 +632,8 @@ pub(super) fn solve_contact_bordered(
         belt: None,
     };
     let mut state = ContactState::undeformed(prepared.grid.len);
-    let (mut total, mut last) = (0, 0);
-    let mut cache = None;
-    for _ in 0..=30 {
+    let Some(v) = v_lin else {
+        // the spin is given: one bordered solve
         let problem = prepared.problem(tire.r);
         let Ok(report) = problem.solve_bordered(
             &mut road,
@@ -642,24 +641,76 @@ pub(super) fn solve_contact_bordered(
             free,
             opts.tol,
             opts.max_iterations,
-            &mut cache,
+            &mut None,
         ) else {
             return Ok(None);
         };
-        total += report.iterations;
-        last = report.iterations;
-        let spin = prepared.kernel.omega;
-        let Some(v) = v_lin else {
-            return Ok(finish(&problem, &road, &state, spin, tire, total, last));
+        let (it, spin) = (report.iterations, prepared.kernel.omega);
+        return Ok(finish(&problem, &road, &state, spin, tire, it, it));
+    };
+    let Some((total, last)) = speed_fixed_point(
+        &mut prepared,
+        tire,
+        v,
+        0,
+        opts,
+        &mut road,
+        &mut state,
+        free,
+        30,
+        |_, _, _| false,
+    )?
+    else {
+        return Ok(None);
+    };
+    let problem = prepared.problem(tire.r);
+    let spin = prepared.kernel.omega;
+    Ok(finish(&problem, &road, &state, spin, tire, total, last))
+}
+
+/// The speed fixed point `omega = V / R_e` around bordered solves (the solve of
+/// [`super::solve_contact`] at a travel speed, and of the coupled setup): each round
+/// rebuilds the kernel for the new spin and re-solves warm, the factorisation kept
+/// (chord steps) while the active set holds, until omega changes by at most 1e-12 of
+/// itself. `prepared` holds the kernel of the start spin; `adjust` may move the road
+/// after a solve (the drum's split of the belt slip) and asks for another solve at the
+/// same spin by returning true. Returns the Newton iterations `(in all, of the last
+/// solve)`, or `None` when a solve did not converge cleanly or the fixed point did not
+/// settle in `rounds` rounds (the nested drivers then solve and name the failure).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn speed_fixed_point(
+    prepared: &mut Prepared,
+    tire: &Tire,
+    speed: f64,
+    n_min: usize,
+    opts: &ContactOptions,
+    road: &mut Road,
+    state: &mut ContactState,
+    free: Free,
+    rounds: usize,
+    mut adjust: impl FnMut(&ContactProblem, &mut Road, &ContactState) -> bool,
+) -> Result<Option<(usize, usize)>> {
+    let mut omega = prepared.kernel.omega.abs();
+    let mut total = 0;
+    let mut cache = None;
+    for _ in 0..=rounds {
+        let problem = prepared.problem(tire.r);
+        let Ok(report) =
+            problem.solve_bordered(road, state, free, opts.tol, opts.max_iterations, &mut cache)
+        else {
+            return Ok(None);
         };
-        let new_omega = v / road.effective_radius;
+        total += report.iterations;
+        if adjust(&problem, road, state) {
+            continue;
+        }
+        let new_omega = speed / road.effective_radius;
         if (new_omega - omega).abs() <= 1e-12 * omega {
-            return Ok(finish(&problem, &road, &state, spin, tire, total, last));
+            return Ok(Some((total, report.iterations)));
         }
         omega = new_omega;
-        prepared.set_speed(tire, omega, 0, opts.n_max)?;
+        prepared.set_speed(tire, omega, n_min, opts.n_max)?;
     }
-    let _ = last;
     Ok(None)
 }
 

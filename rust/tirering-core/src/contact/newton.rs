@@ -7,7 +7,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::Method;
-use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces, tread_kinematics};
+use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces_at, tread_kinematics};
 use crate::flexibility::{Grid, Kernel};
 use crate::machine::{Direction, Machine};
 
@@ -200,10 +200,23 @@ impl<'a> ContactProblem<'a> {
 
     /// Forces at node j for the iterate `u` (whether or not it is active).
     pub fn forces(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeForces {
-        let phi = self.grid.phi(j);
-        let (x, depth) = road.tip(phi);
-        node_forces(
-            phi,
+        self.forces_at(road, j, self.grid.phi(j).sin_cos(), u, true)
+    }
+
+    /// [`ContactProblem::forces`] with `(sin phi_j, cos phi_j)` given (precomputed:
+    /// the grid is fixed), with or without the Jacobian ([`node_forces_at`]).
+    #[inline]
+    pub fn forces_at(
+        &self,
+        road: &Road,
+        j: usize,
+        sin_cos_phi: (f64, f64),
+        u: &Vector3<f64>,
+        jacobian: bool,
+    ) -> NodeForces {
+        let (x, depth) = road.tip(self.grid.phi(j));
+        node_forces_at(
+            sin_cos_phi,
             x,
             depth,
             self.radius,
@@ -214,6 +227,7 @@ impl<'a> ContactProblem<'a> {
                 h_local: self.tread.h_local[j],
                 moment: self.tread.moment,
             },
+            jacobian,
         )
     }
 

@@ -184,12 +184,41 @@ fn kinematics_full(
     radius: f64,
     u: &Vector3<f64>,
 ) -> (f64, f64, (f64, f64), (f64, f64)) {
+    kinematics_at(phi.sin_cos(), x_tip, depth, radius, u)
+}
+
+/// [`kinematics_full`] with `(sin phi, cos phi)` of the node given: eta = phi + beta
+/// by angle addition, so that only the small rotation beta needs its sine and cosine.
+#[inline]
+#[allow(clippy::type_complexity)]
+fn kinematics_at(
+    (sp, cp): (f64, f64),
+    x_tip: f64,
+    depth: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+) -> (f64, f64, (f64, f64), (f64, f64)) {
     let (ub, vb, beta) = (u[0], u[1], u[2]);
-    let (se, ce) = (phi + beta).sin_cos();
-    let (sb, cb) = beta.sin_cos();
+    let (sb, cb) = small_sin_cos(beta);
+    let (se, ce) = (sp * cb + cp * sb, cp * cb - sp * sb);
     let us = depth * ce + x_tip * se - (radius + ub) * cb - vb * sb;
     let vs = -depth * se + x_tip * ce + (radius + ub) * sb - vb * cb;
     (us, vs, (se, ce), (sb, cb))
+}
+
+/// `(sin x, cos x)`: for |x| <= 1/16 (a cross-section rotation is ~1e-3) by their
+/// Taylor series to x^9 and x^10, whose remainders are below 1e-17 of the values
+/// there (within half a unit in the last place), else by `sin_cos`.
+#[inline]
+pub fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() > 0.0625 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+    let c = 1.0
+        - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+    (s, c)
 }
 
 /// The tread spring of one node.
@@ -215,7 +244,23 @@ pub fn node_forces(
     u: &Vector3<f64>,
     spring: &TreadSpring,
 ) -> NodeForces {
-    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_full(phi, x_tip, depth, radius, u);
+    node_forces_at(phi.sin_cos(), x_tip, depth, radius, u, spring, true)
+}
+
+/// [`node_forces`] with `(sin phi, cos phi)` of the node given (precomputed per node:
+/// the grid is fixed); without `jacobian` the returned `jac` is zero (not computed:
+/// the time loop needs it only when it refreshes its chord matrix).
+#[inline]
+pub fn node_forces_at(
+    sin_cos_phi: (f64, f64),
+    x_tip: f64,
+    depth: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+    spring: &TreadSpring,
+    jacobian: bool,
+) -> NodeForces {
+    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_at(sin_cos_phi, x_tip, depth, radius, u);
     let TreadSpring {
         k_n,
         k_t,
@@ -231,7 +276,7 @@ pub fn node_forces(
     let dus = [-cb, -sb, vs];
     let dvs = [sb, -cb, -us];
     let mut jac = Matrix3::zeros();
-    for c in 0..3 {
+    for c in (0..3).filter(|_| jacobian) {
         let dfn = k_n * dus[c];
         let dft = k_t * dvs[c];
         let mut dfu = dfn * cb - dft * sb;
@@ -318,6 +363,18 @@ mod tests {
             let s = road.effective_radius * phi + shift.arc;
             assert!((angle - s / 0.4267).abs() < 1e-14, "angle {angle}");
         }
+    }
+
+    #[test]
+    fn small_angle_sine_and_cosine_are_those_of_libm() {
+        for k in -2000..=2000 {
+            let x = 0.0625 * k as f64 / 1000.0;
+            let (s, c) = small_sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!((s - s0).abs() <= 2.0 * f64::EPSILON * s0.abs(), "sin {x}");
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+        }
+        assert_eq!(small_sin_cos(0.3), 0.3_f64.sin_cos());
     }
 
     #[test]
