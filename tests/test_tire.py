@@ -157,3 +157,41 @@ def test_no_import_cycle_through_the_tire_modules():
     for module in ("tire", "tir", "_fit", "fit"):
         assert module not in reach(module), f"{module} imports itself through {reach(module)}"
     assert reach("tir") <= {"errors", "_tirering"}
+
+
+@pytest.mark.parametrize(
+    "changes, parameter, hint",
+    [
+        ({"R": 316.0}, "R", "mm"),
+        ({"b": 205.0}, "b", "mm"),
+        ({"R_c": 203.2}, "R_c", "mm"),
+        ({"p0": 2.4e11}, "p0", "Pa"),
+        ({"name": 5}, "name", "string"),
+        ({"metadata": 5}, "metadata", "mapping"),
+    ],
+)
+def test_tire_fields_in_another_unit_or_type_are_refused(changes, parameter, hint):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.paper_205_55r16().replace(**changes)
+    assert info.value.parameter == parameter and hint in str(info.value)
+
+
+def test_tire_field_units_are_si_lengths_where_they_are_lengths():
+    """The field table is the one source of units: every length field says m."""
+    units = {name: unit for name, (unit, _doc) in tr.tire.FIELD_DOCS.items()}
+    assert {k for k, u in units.items() if u == "m"} == {"b", "h", "R", "h0", "R_c"}
+
+
+def test_to_toml_into_an_unwritable_place_is_a_parameter_error(tmp_path):
+    tire = tr.Tire.paper_205_55r16()
+    for bad in (tmp_path, tmp_path / "no" / "such" / "x.toml"):
+        with pytest.raises(tr.ParameterError) as info:
+            tire.to_toml(bad)
+        assert info.value.parameter == "path"
+
+
+def test_from_tir_base_must_be_a_tire():
+    path = Path(__file__).parent / "data" / "small_rigid_ring.tir"
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_tir(path, base="paper", fit=False)
+    assert info.value.parameter == "base"

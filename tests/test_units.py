@@ -321,7 +321,7 @@ def test_speed_sweep_reports_a_phase_for_every_order(tire):
 
 def test_absurd_tire_magnitudes_are_refused(tire):
     """A finite but absurd field (p0 = 1e308 Pa) used to give k_n = inf."""
-    _raises(lambda: tire.replace(p0=1e308), "p0", "1e+12")
+    _raises(lambda: tire.replace(p0=1e308), "p0", "Pa")
     _raises(lambda: tire.replace(h=1e-300), "h", "1e-09")
     assert tire.replace(c_u=0.0).c_u == 0.0  # zero stays allowed where SPEC §8 allows it
 

@@ -62,6 +62,10 @@ class Tire:
     metadata: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise parameter_error("name", self.name, "a string")
+        if not isinstance(self.metadata, Mapping):
+            raise parameter_error("metadata", type(self.metadata).__name__, "a mapping")
         for f in fields(self):
             if f.name in ("name", "metadata"):
                 continue
@@ -102,6 +106,8 @@ class Tire:
         :func:`tirering.fit.vertical_stiffness_report` to compare stiffnesses."""
         p = _existing(path, (".tir",))
         base = base if base is not None else cls.paper_205_55r16()
+        if not isinstance(base, Tire):
+            raise parameter_error("base", base, "a tirering.Tire (e.g. Tire.paper_205_55r16())")
         if fit:
             return fit_tir(p, base).tire
         params, meta = rigid_ring_from_tir(p)
@@ -164,7 +170,12 @@ class Tire:
             _toml_table(lines, "tire.metadata", self.metadata)
         text = "\n".join(lines) + "\n"
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            try:
+                Path(path).write_text(text, encoding="utf-8")
+            except OSError as e:
+                raise parameter_error(
+                    "path", str(path), f"a writable file ({e.strerror})"
+                ) from None
         return text
 
     @classmethod

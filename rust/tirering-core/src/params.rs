@@ -6,6 +6,11 @@
 
 use crate::error::{Error, Result, non_negative, positive};
 
+/// Largest length field (R, b, R_c; h and h0 are below R) a tire may have (m).
+pub const MAX_LENGTH: f64 = 2.0;
+/// Highest inflation pressure p0 a tire may have (Pa).
+pub const MAX_PRESSURE: f64 = 1e8;
+
 /// One entry of the field table [`Tire::FIELDS`]: the public (Python) name, the
 /// description, the SI unit and whether SPEC §8 allows zero.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,7 +83,7 @@ tire_fields! {
     /// Tangential foundation damping (N s/m^2).
     c_v: "c_v", "N s/m^2", true;
     /// Tread thickness from the ring reference line (m); free outer radius R + h0.
-    h0: "h0", "1", false;
+    h0: "h0", "m", false;
     /// Tread normal stiffness per unit circumferential length k'_E (N/m^2).
     k_tread_n: "k_tread_n", "N/m^2", false;
     /// Tread tangential stiffness per unit circumferential length k'_G (N/m^2).
@@ -174,6 +179,25 @@ impl Tire {
             } else {
                 positive(name, value)?;
             }
+        }
+        // SPEC §8: a magnitude that only makes sense in another unit is refused with a
+        // hint, not guessed: no tire length reaches 2 m (a value in mm typed as m) and
+        // no inflation pressure exceeds 100 MPa.
+        for (spec, (name, value)) in Self::FIELDS.iter().zip(self.fields()) {
+            if spec.unit == "m" && value >= MAX_LENGTH {
+                return Err(Error::invalid(
+                    name,
+                    value,
+                    format!("< {MAX_LENGTH} m ({value} looks like mm: give metres, {value}e-3)"),
+                ));
+            }
+        }
+        if self.p0 > MAX_PRESSURE {
+            return Err(Error::invalid(
+                "p0",
+                self.p0,
+                format!("0 <= p0 <= {MAX_PRESSURE:e} Pa (2.4 bar is 2.4e5 Pa)"),
+            ));
         }
         if self.h0 >= self.r {
             return Err(Error::invalid(
