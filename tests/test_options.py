@@ -160,6 +160,7 @@ def test_wrong_type_or_choice_is_a_parameter_error(tire, key, bad):
         _tirering.solve_contact(tire, load=4000.0, **{key: bad})
     assert e.value.parameter == key
     assert e.value.allowed
+    assert str(bad) in str(e.value.value)  # the value given, not a placeholder
 
 
 def test_rolling_keyword_of_the_wrong_type_is_a_parameter_error(tire):

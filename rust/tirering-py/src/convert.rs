@@ -10,8 +10,6 @@ use numpy::{Element, IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::error::IntoPyResult;
-
 use tirering_core::contact::{ContactOptions, Method};
 use tirering_core::machine::Direction;
 use tirering_core::rolling::{RollingOptions, Start};
@@ -177,10 +175,14 @@ impl Field for Direction {
         Ok(self.name().into_pyobject(py)?.into_any())
     }
     fn set(&mut self, name: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let allowed = "'forward' or 'reverse'";
         let s: String = value
             .extract()
-            .map_err(|_| wrong_type(name, value, "'forward' or 'reverse'"))?;
-        *self = Direction::parse(&s).py()?;
+            .map_err(|_| wrong_type(name, value, allowed))?;
+        // the core's parse error carries no value; name the string given
+        *self = Direction::parse(&s).map_err(|_| {
+            crate::error::to_pyerr(tirering_core::Error::choice(name, s.as_str(), allowed))
+        })?;
         Ok(())
     }
 }
