@@ -5,9 +5,11 @@ the exported ``CONTACT_DEFAULTS``, ``ROLLING_DEFAULTS`` and ``LIMITS``. The per-
 linear-model cache keeps at most ``MODEL_CACHE_SIZE`` models."""
 
 import inspect
+import re
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,6 +180,10 @@ def test_python_bounds_are_the_cores_limits():
     assert units.HARMONICS == (1, 50)
     assert units.DT_MIN == 1e-7 and units.MAX_STEPS == 10**7
     assert all(isinstance(v, int | float) and v > 0 for v in lim.values())
+    # every constant of limits.rs is exported (the file is read as text here)
+    src = Path(__file__).parents[1] / "rust" / "tirering-core" / "src" / "limits.rs"
+    consts = set(re.findall(r"pub const (\w+)", src.read_text()))
+    assert consts == set(lim)
     with pytest.raises(TypeError):
         units.LIMITS["MAX_N_MAX"] = 1  # type: ignore[index]
 

@@ -396,6 +396,7 @@ pub fn limits(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         MAX_SPEEDS,
         MAX_THREADS,
         MAX_TRACE_SAMPLES,
+        MAX_STATIC_POINTS,
     );
     Ok(d)
 }
