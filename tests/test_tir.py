@@ -229,3 +229,65 @@ def test_non_si_units_section_is_refused(tmp_path):
     with pytest.raises(tr.ParameterError) as info:
         read_tir(path)
     assert info.value.parameter == "UNITS.LENGTH" and "meter" in info.value.allowed
+
+
+# ------------------------------------------ another tire size (tests/data/make_sized_tir.py)
+
+#: 225/45R17 derived from the shared file: R0 0.3171 m, WIDTH 0.225 m, 2.5 bar, FNOMIN 4.8 kN.
+OTHER_SIZE = DATA / "sized_225_45R17.tir"
+
+
+def test_sized_files_are_what_the_script_derives():
+    """The vendored sized files are the script's output (no hand edits), and their MF
+    load-deflection curve has the shared file's shape relative to the nominal point."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_sized_tir", DATA / "make_sized_tir.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    shared = SHARED.read_text(encoding="utf-8")
+    shape = None
+    for size, (name, values) in script.SIZES.items():
+        path = DATA / name
+        values = {**values, "Q_FZ2": script._q_fz2(values, shared)}
+        assert path.read_text(encoding="utf-8") == script.derive(shared, size, values)
+        s = read_tir(path)
+        r0, width = s["DIMENSION"]["UNLOADED_RADIUS"], s["DIMENSION"]["WIDTH"]
+        aspect, rim = s["DIMENSION"]["ASPECT_RATIO"], s["DIMENSION"]["RIM_RADIUS"]
+        assert r0 == pytest.approx(rim + aspect * width, abs=1e-4)  # the ISO size code
+        mf = _mf61(path)
+        q1 = math.sqrt((mf["Cz"] * r0 / mf["Fz0"]) ** 2 - 4 * s["VERTICAL"]["Q_FZ2"])
+        ratio = s["VERTICAL"]["Q_FZ2"] / q1**2
+        shape = ratio if shape is None else shape
+        assert ratio == pytest.approx(shape, rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def other_size_fit():
+    return tr.fit_tir(OTHER_SIZE)
+
+
+def test_other_size_whole_tire_meets_mf61_at_fnomin(other_size_fit):
+    """SPEC §11 on a tire of another size: R + h0 = UNLOADED_RADIUS, b = WIDTH,
+    p0 = NOMPRES, the file's rigid ring; the coupled static state at FNOMIN within 3 %
+    (deflection, tangent stiffness) and 5 % (contact length) of the MF 6.1 formulas,
+    written out independently of the fit code."""
+    t = other_size_fit.tire
+    s = read_tir(OTHER_SIZE)
+    assert t.R + t.h0 == pytest.approx(s["DIMENSION"]["UNLOADED_RADIUS"], rel=1e-15)
+    assert t.b == s["DIMENSION"]["WIDTH"] and t.p0 == s["OPERATING_CONDITIONS"]["NOMPRES"]
+    assert t.m_b == s["INERTIA"]["BELT_MASS"] and t.I_b == s["INERTIA"]["BELT_IYY"]
+    assert t.k_bz == pytest.approx(t.m_b * (2 * math.pi * s["STRUCTURAL"]["FREQ_LONG"]) ** 2)
+    mf = _mf61(OTHER_SIZE)
+    st = tr.static_state(t, mf["Fz0"], 0.0)
+    assert mf["R0"] - st["loaded_radius"] == pytest.approx(mf["rho"], rel=0.03)
+    assert st["tangent_vertical_stiffness"] == pytest.approx(mf["Cz"], rel=0.03)
+    assert st["contact_length"] == pytest.approx(mf["2a"], rel=0.05)
+    # not the shared file's tire: the fit followed the size
+    shared_r0 = read_tir(SHARED)["DIMENSION"]["UNLOADED_RADIUS"]
+    assert abs(t.free_radius / shared_r0 - 1) > 0.15
+    summary = t.metadata["fit"]
+    assert summary["within_tolerance"] is bool(
+        other_size_fit.residuals.within_tolerance[other_size_fit.residuals.tolerance.notna()].all()
+    )
