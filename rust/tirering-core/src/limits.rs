@@ -1,4 +1,4 @@
-//! The bounds of every size-like input (SPEC §8), in one place. Validators check
+//! The bounds of every size-like input (SPEC §8), and of the unbalance, in one place. Validators check
 //! them before anything is allocated.
 
 /// Smallest highest ring mode of a kernel or contact solve.
@@ -36,3 +36,8 @@ pub const MAX_THREADS: usize = 1024;
 pub const MAX_TRACE_SAMPLES: usize = 1_000_000;
 /// Most (load, speed) points of one batch of coupled static states.
 pub const MAX_STATIC_POINTS: usize = 1000;
+/// Heaviest unbalance mass (kg): a balancing weight is grams; a value above this is
+/// a unit mistake.
+pub const MAX_UNBALANCE_MASS: f64 = 1.0;
+/// Largest unbalance radius (m).
+pub const MAX_UNBALANCE_RADIUS: f64 = 2.0;

@@ -231,7 +231,7 @@ impl LinearModel {
     /// The belt's steady periodic motion for one set of non-uniformities (first order
     /// in them): `q(psi) = mean + Re[sum_k X_k e^{i k psi}]`, psi = omega t, model axes.
     pub fn belt_response(&self, nu: &NonUniformity) -> Result<BeltResponse> {
-        nu.validate()?;
+        nu.validate_on(&self.tire)?;
         // signed spin: sigma = -1 in reverse, where a material pattern sits at
         // theta = phi + psi and the unbalance at theta_a - psi (psi = |omega| t)
         let sigma = self.omega.signum();

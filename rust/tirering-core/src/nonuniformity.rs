@@ -11,6 +11,8 @@ use std::f64::consts::PI;
 use nalgebra::{Complex, Vector3};
 
 use crate::error::{Error, Result, finite, non_negative};
+use crate::limits::{MAX_UNBALANCE_MASS, MAX_UNBALANCE_RADIUS};
+use crate::params::Tire;
 
 /// A real Fourier series `sum_k cos[k] cos(k x) + sin[k] sin(k x)`, k = 0..len.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -161,12 +163,41 @@ impl Fourier {
         }
     }
 
-    /// Check every coefficient is finite; `name` is reported on failure.
+    /// Check every coefficient is finite, and so their sum (a bound on |y - a_0| that
+    /// keeps every value finite); `name` is reported on failure.
     pub fn validate(&self, name: &str) -> Result<()> {
         for &c in self.cos.iter().chain(&self.sin) {
             finite(name, c)?;
         }
+        let bound = self.variation_bound();
+        if !bound.is_finite() {
+            return Err(Error::invalid(
+                name,
+                bound,
+                "coefficients whose sum of magnitudes is finite",
+            ));
+        }
         Ok(())
+    }
+
+    /// `sum_{k>=1} |a_k| + |b_k|`: a bound on the deviation |y(x) - a_0| everywhere.
+    pub fn variation_bound(&self) -> f64 {
+        let (c, s) = (self.cos.iter().skip(1), self.sin.iter().skip(1));
+        c.chain(s).map(|v| v.abs()).sum()
+    }
+
+    /// The smallest value of the series over a revolution: `a_0 - ` [`Self::variation_bound`]
+    /// when that already clears `floor`, else the least of 720 equally spaced values
+    /// (finer than any order below 360 needs to decide a sign with margin).
+    fn least_value(&self, floor: f64) -> f64 {
+        let mean = self.cos.first().copied().unwrap_or(0.0);
+        let safe = mean - self.variation_bound();
+        if safe > floor {
+            return safe;
+        }
+        let mut values = [0.0; 720];
+        self.eval_grid(0.0, 2.0 * PI / 720.0, &mut values);
+        values.iter().copied().fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -212,23 +243,62 @@ impl NonUniformity {
         finite("mounting_angle", self.mounting_angle)?;
         if let Some(u) = &self.unbalance {
             non_negative("unbalance.mass", u.mass)?;
+            if u.mass > MAX_UNBALANCE_MASS {
+                return Err(Error::invalid(
+                    "unbalance.mass",
+                    u.mass,
+                    format!("0 <= mass <= {MAX_UNBALANCE_MASS} kg"),
+                ));
+            }
             finite("unbalance.angle", u.angle)?;
             if let Some(r) = u.radius
-                && !(r.is_finite() && r > 0.0)
+                && !(r.is_finite() && r > 0.0 && r <= MAX_UNBALANCE_RADIUS)
             {
-                return Err(Error::invalid("unbalance.radius", r, "finite and > 0 m"));
+                return Err(Error::invalid(
+                    "unbalance.radius",
+                    r,
+                    format!("finite, > 0 and <= {MAX_UNBALANCE_RADIUS} m"),
+                ));
             }
         }
         // The stiffness factor 1 + e(theta) must stay positive all round.
         if !self.stiffness.is_zero() {
-            let mut values = [0.0; 720];
-            self.stiffness.eval_grid(0.0, 2.0 * PI / 720.0, &mut values);
-            let worst = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let worst = self.stiffness.least_value(-1.0);
             if worst <= -1.0 {
                 return Err(Error::invalid(
                     "stiffness_variation",
                     worst,
                     "1 + e(theta) > 0 all round (relative variation > -1)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::validate`], and the tread of `tire` keeps a positive thickness under the
+    /// assembly run-out all round: `h0 + y(theta) + y_rim(theta + theta_m) > 0` (a
+    /// run-out of the tread's own size is a unit mistake, not a tire).
+    pub fn validate_on(&self, tire: &Tire) -> Result<()> {
+        self.validate()?;
+        let runout = self.assembly_runout();
+        if !runout.is_zero() {
+            let worst = runout.least_value(-tire.h0);
+            if worst <= -tire.h0 {
+                let name = if self.rim_runout.is_zero() {
+                    "runout"
+                } else if self.runout.is_zero() {
+                    "rim_runout"
+                } else {
+                    "runout + rim_runout"
+                };
+                return Err(Error::invalid(
+                    name,
+                    worst,
+                    format!(
+                        "a run-out that leaves the tread a positive thickness: y(theta) > -h0 = {} m \
+                         all round (values in m)",
+                        -tire.h0
+                    ),
                 ));
             }
         }
@@ -346,5 +416,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    fn refused(r: Result<()>, name: &str) {
+        match r {
+            Err(Error::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn physical_bounds_are_checked() {
+        let tire = Tire::paper_205_55r16();
+        let mass = |m: f64, radius: Option<f64>| NonUniformity {
+            unbalance: Some(Unbalance {
+                mass: m,
+                angle: 0.0,
+                radius,
+            }),
+            ..NonUniformity::uniform()
+        };
+        assert!(mass(1.0, Some(2.0)).validate().is_ok());
+        refused(mass(1.0 + 1e-9, None).validate(), "unbalance.mass");
+        refused(mass(f64::NAN, None).validate(), "unbalance.mass");
+        refused(mass(0.01, Some(2.01)).validate(), "unbalance.radius");
+        // a run-out of the tread's own size leaves no tread: refused, its sum too
+        let runout = |a: f64| NonUniformity {
+            runout: Fourier::harmonic(3, a, 0.2),
+            ..NonUniformity::uniform()
+        };
+        assert!(runout(0.99 * tire.h0).validate_on(&tire).is_ok());
+        refused(runout(1.01 * tire.h0).validate_on(&tire), "runout");
+        let rim = NonUniformity {
+            rim_runout: Fourier::harmonic(1, 0.6 * tire.h0, 0.0),
+            runout: Fourier::harmonic(1, 0.6 * tire.h0, 0.5),
+            mounting_angle: -0.5,
+            ..NonUniformity::uniform()
+        };
+        refused(rim.validate_on(&tire), "runout + rim_runout");
+        let huge = NonUniformity {
+            runout: Fourier {
+                cos: vec![0.0, 1e308, 1e308],
+                sin: vec![0.0, 1e308, 0.0],
+            },
+            ..NonUniformity::uniform()
+        };
+        refused(huge.validate(), "runout");
     }
 }

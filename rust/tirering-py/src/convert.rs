@@ -397,6 +397,8 @@ pub fn limits(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         MAX_THREADS,
         MAX_TRACE_SAMPLES,
         MAX_STATIC_POINTS,
+        MAX_UNBALANCE_MASS,
+        MAX_UNBALANCE_RADIUS,
     );
     Ok(d)
 }
