@@ -11,7 +11,7 @@ use tirering_core::Tire;
 use tirering_core::contact::ContactOptions;
 use tirering_core::machine::{Direction, Machine};
 use tirering_core::nonuniformity::{Fourier, NonUniformity};
-use tirering_core::rolling::{RollingOptions, Setup, simulate_cases};
+use tirering_core::rolling::{RollingOptions, Setup, Simulation, simulate_cases};
 
 fn setup(load: f64, kmh: f64, drum: bool, reverse: bool) -> Setup {
     let opts = ContactOptions {
@@ -33,6 +33,19 @@ fn runout(amplitude: f64, angle: f64) -> NonUniformity {
         runout: Fourier::harmonic(1, amplitude, angle),
         ..NonUniformity::uniform()
     }
+}
+
+/// Time-stepping runs of two order-1 run-outs `(amplitude, angle)` on one setup.
+fn pair(s: &Setup, a: (f64, f64), b: (f64, f64)) -> (Simulation, Simulation) {
+    let mut runs = simulate_cases(
+        s,
+        &[runout(a.0, a.1), runout(b.0, b.1)],
+        &RollingOptions::default(),
+    )
+    .into_iter()
+    .map(|r| r.unwrap());
+    let first = runs.next().unwrap();
+    (first, runs.next().unwrap())
 }
 
 /// Phase difference wrapped to (-pi, pi].
@@ -84,13 +97,11 @@ proptest! {
         drum in any::<bool>(),
         reverse in any::<bool>(),
     ) {
-        let s = setup(4000.0, kmh, drum, reverse);
-        let runs = simulate_cases(
-            &s,
-            &[runout(amplitude, angle), runout(2.0 * amplitude, angle)],
-            &RollingOptions::default(),
+        let (one, two) = pair(
+            &setup(4000.0, kmh, drum, reverse),
+            (amplitude, angle),
+            (2.0 * amplitude, angle),
         );
-        let (one, two) = (runs[0].as_ref().unwrap(), runs[1].as_ref().unwrap());
         let (h1, h2) = (&one.fz_harmonics.1[0], &two.fz_harmonics.1[0]);
         prop_assert!(h1.amplitude > 0.0);
         let ratio = h2.amplitude / h1.amplitude;
@@ -119,13 +130,11 @@ proptest! {
         drum in any::<bool>(),
         reverse in any::<bool>(),
     ) {
-        let s = setup(4000.0, kmh, drum, reverse);
-        let runs = simulate_cases(
-            &s,
-            &[runout(amplitude, angle), runout(amplitude, angle + turn)],
-            &RollingOptions::default(),
+        let (base, turned) = pair(
+            &setup(4000.0, kmh, drum, reverse),
+            (amplitude, angle),
+            (amplitude, angle + turn),
         );
-        let (base, turned) = (runs[0].as_ref().unwrap(), runs[1].as_ref().unwrap());
         let sigma = if reverse { -1.0 } else { 1.0 };
         for (h0, h1) in [(&base.fz_harmonics.1[0], &turned.fz_harmonics.1[0]), (&base.fx_harmonics.1[0], &turned.fx_harmonics.1[0])] {
             prop_assert!(relative_eq!(h1.amplitude, h0.amplitude, max_relative = 2e-4));
