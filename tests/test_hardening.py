@@ -150,7 +150,11 @@ def test_monte_carlo_failures_keep_the_structured_error(tire):
 
 _CHILD = textwrap.dedent(
     """
-    import sys, time
+    import signal, sys, time
+    # A process started from a non-interactive shell's background job inherits SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler: restore the
+    # interactive default so the test checks the library, not how it was launched.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     import tirering as tr
     from tirering import _tirering
     tire = tr.Tire.paper_205_55r16()
