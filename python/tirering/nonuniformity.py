@@ -17,7 +17,7 @@ import pandas as pd
 
 from . import _tirering, units
 from .errors import parameter_error, require_int, require_real
-from .units import UNBALANCE_MASS_MAX, length_hint
+from .units import UNBALANCE_MASS_MAX, UNBALANCE_RADIUS_MAX, length_hint
 
 #: Highest order of a run-out or stiffness series (SPEC §8: the harmonics reported).
 MAX_ORDER = units.HARMONICS[1]
@@ -51,9 +51,11 @@ class Unbalance:
         object.__setattr__(self, "angle", units.angle("unbalance.angle", given, angle_deg))
         if self.radius is not None:
             r = require_real("unbalance.radius", self.radius, "finite and > 0 m", lambda v: v > 0)
-            if r > 2.0:
+            if r > UNBALANCE_RADIUS_MAX:
                 raise parameter_error(
-                    "unbalance.radius", self.radius, "<= 2 m (" + length_hint(r) + ")"
+                    "unbalance.radius",
+                    self.radius,
+                    f"<= {UNBALANCE_RADIUS_MAX:g} m ({length_hint(r)})",
                 )
             object.__setattr__(self, "radius", r)
 

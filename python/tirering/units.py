@@ -21,8 +21,11 @@ KMH = 1.0 / 3.6
 #: Highest speed (km/h) a rolling run, a sweep or a study accepts: above any tire's
 #: rated speed (passenger tires are rated up to 300+ km/h).
 SPEED_KMH_MAX = 400.0
-#: Heaviest unbalance mass (kg) accepted: a wheel-balance weight is grams to ~0.2 kg.
-UNBALANCE_MASS_MAX = 1.0
+#: Heaviest unbalance mass (kg) accepted: a wheel-balance weight is grams to ~0.2 kg
+#: (the core's bound, limits.rs).
+UNBALANCE_MASS_MAX = float(_tirering.LIMITS["MAX_UNBALANCE_MASS"])
+#: Largest radius (m) an unbalance mass may sit at (the core's bound, limits.rs).
+UNBALANCE_RADIUS_MAX = float(_tirering.LIMITS["MAX_UNBALANCE_RADIUS"])
 TWO_PI = 2.0 * math.pi
 
 
