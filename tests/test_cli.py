@@ -343,3 +343,17 @@ def test_wrong_kinds_of_output_are_refused_before_any_work(capsys, tmp_path):
     )
     _fails(capsys, ["montecarlo", str(study), "--out", "nosuch://x/y", "--n", "10"], "nosuch")
     assert _files(tmp_path) == before
+
+
+def test_runout_mm_refusal_speaks_mm_without_a_metres_hint(capsys):
+    # 13 mm exceeds the tread thickness (12.5 mm): the answer is in the flag's unit
+    assert main(["harmonics", "--runout-mm", "13", "--method", "fast"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tirering: error: --runout-mm: 13 mm") and "12.5 mm" in err
+    assert "looks like mm" not in err and "metres" not in err
+
+
+def test_contact_window_edge_names_no_missing_cli_option(capsys):
+    assert main(["contact", "--load", "1e6"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "`window`" not in err and "--load" in err

@@ -258,3 +258,54 @@ def test_load_deflection_passes_the_contact_keywords_on(tire):
     coarse = tr.load_deflection(tire, [4000.0], node_spacing=0.004)
     assert coarse.deflection[0] == pytest.approx(fine.deflection[0], rel=0.02)
     assert coarse.deflection[0] != fine.deflection[0]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return tr.Tire.paper_205_55r16()
+
+
+def test_iteration_cap_is_a_convergence_error_not_a_load_limit(paper):
+    with pytest.raises(tr.ConvergenceError) as info:
+        tr.solve_contact(paper, load=4000.0, max_iterations=1)
+    assert info.value.iterations == 1 and np.isfinite(info.value.residual)
+
+
+def test_given_effective_radius_beyond_free_radius_is_blamed(paper):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.solve_contact(paper, load=4000.0, effective_radius=5.0)
+    assert info.value.parameter == "effective_radius" and info.value.value == 5.0
+    assert f"{paper.free_radius:g}" in info.value.allowed
+
+
+def test_load_deflection_step_beyond_the_deflection_names_step(paper):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.load_deflection(paper, [4000.0], step=1.0, node_spacing=4e-3)
+    assert info.value.parameter == "step" and info.value.value == 1.0
+
+
+def test_size_messages_have_no_rust_range_syntax(paper):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.simulate(paper, 60.0, 4000.0, max_revolutions=0)
+    assert "..=" not in str(info.value) and "<=" in info.value.allowed
+
+
+def test_harmonic_refusal_reports_the_amplitude_given():
+    with pytest.raises(tr.ParameterError) as info:
+        tr.StiffnessVariation.harmonic(-1.0)
+    assert info.value.value == -1.0
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Runout.harmonic(-0.06)
+    assert info.value.value == -0.06
+
+
+def test_complex_samples_are_refused():
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Runout.samples(np.array([1e-4 + 1e-5j, 0.0, -1e-4]))
+    assert info.value.parameter == "runout"
+
+
+def test_fit_tir_of_a_folder_names_path(tmp_path, paper):
+    with pytest.raises(tr.ParameterError) as info:
+        tr.fit_tir(tmp_path, paper)
+    assert info.value.parameter == "path"

@@ -896,6 +896,8 @@ def fit_tir(path: str | Path, base: Tire, progress: bool | None = False) -> FitR
     and cached per (path, modification time, size, base): a study naming a ``.tir`` tire
     fits it once. The fitted tire's ``metadata["fit"]`` summarises the fit."""
     p = Path(path).resolve()
+    if not p.is_file():  # a folder or a missing file: the path is at fault, not the fit
+        raise parameter_error("path", str(path), "an existing .tir file (not a folder)")
     st = p.stat()
     key = (str(p), st.st_mtime_ns, st.st_size, base)
     if key in _TIR_CACHE:

@@ -32,7 +32,7 @@ from .errors import ConvergenceError, ParameterError
 from .machine import DIRECTIONS
 from .modal import natural_frequencies
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
-from .rolling import METHODS, NOMINAL_LOAD, SIGNALS, Case, speed_sweep
+from .rolling import METHODS, NOMINAL_LOAD, SIGNALS, Case, _static_deflection, speed_sweep
 from .tire import Tire
 
 PROG = "tirering"
@@ -554,7 +554,10 @@ def harmonics(args: argparse.Namespace) -> None:
         raise CliError(
             "no non-uniformity given: use --case or e.g. --runout-mm 0.2 or --unbalance-kg 0.015"
         )
-    case.check(tire, args.load)  # a mistake fails before any progress is shown
+    try:
+        case.check(tire, args.load)  # a mistake fails before any progress is shown
+    except ParameterError as e:
+        raise _runout_in_mm(e, args, tire) if args.case is None else e from None
     directions = DIRECTIONS if args.both_directions else (args.direction,)
     tables = []
     for direction in directions:
@@ -585,6 +588,22 @@ def harmonics(args: argparse.Namespace) -> None:
     if csv is not None:
         table.to_csv(csv, index=False)
         print(f"wrote {len(table)} rows to {csv.resolve()}")
+
+
+def _runout_in_mm(e: ParameterError, args: argparse.Namespace, tire: Tire) -> Exception:
+    """A run-out amplitude refused by the case check, said in the unit of its flag
+    (``--runout-mm``, ``--rim-runout-mm``: mm, so no "looks like mm" hint)."""
+    name = getattr(e, "parameter", "")
+    key = name.removesuffix(".amplitude")
+    if key not in ("runout", "rim_runout") or getattr(args, f"{key}_mm", None) is None:
+        return e
+    limit = min(tire.h0, _static_deflection(tire, args.load))
+    flag = "--" + key.replace("_", "-") + "-mm"
+    return CliError(
+        f"{flag}: {1e3 * float(e.value):g} mm is out of range: allowed |value| < "  # type: ignore[attr-defined]
+        f"{1e3 * limit:.4g} mm, below the tread thickness h0 = {1e3 * tire.h0:.4g} mm and the"
+        f" static deflection {1e3 * _static_deflection(tire, args.load):.4g} mm at {args.load:g} N"
+    )
 
 
 def harmonics_table(sweep: pd.DataFrame, orders: int) -> pd.DataFrame:
@@ -1164,6 +1183,9 @@ def error_line(e: BaseException) -> str:
     """The one line printed for a failure."""
     text = " ".join(str(e).split()) or type(e).__name__
     if isinstance(e, ParameterError | ConvergenceError):
+        # the library's hint names the API option `window`, which the CLI does not have
+        text = text.replace(" (raise `window` or lower the load)", " (give a smaller --load)")
+        text = text.replace(" (raise `window`)", "; give a smaller --load")
         text = f"{type(e).__name__}: {text}"
     return f"{PROG}: error: {text}"
 

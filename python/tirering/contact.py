@@ -215,6 +215,11 @@ def load_deflection(
     rows = []
     for load in loads:
         c = solve_contact(tire, load, omega=omega, **options)
+        if step >= c.deflection:
+            # the +step solve would lift the ring off the road: the step is at fault
+            raise parameter_error(
+                "step", step, f"0 < step < {c.deflection:.6g} m (the deflection at {load} N)"
+            )
         up = solve_contact(tire, loaded_radius=c.loaded_radius + step, omega=omega, **options)
         down = solve_contact(tire, loaded_radius=c.loaded_radius - step, omega=omega, **options)
         rows.append(

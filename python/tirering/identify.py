@@ -578,6 +578,11 @@ class Identification:
         a combination of sources the data could not see). ``mounting_angle`` (rad)
         defaults to the measurements' mounting when they hold one, else 0."""
         speeds = [speed_kmh(v, name="speeds_kmh") for v in speeds_kmh]
+        if isinstance(signals, str):
+            signals = (signals,)  # one signal given by name
+        elif not isinstance(signals, Iterable):
+            raise parameter_error("signals", signals, f"a sequence of signals among {SIGNALS}")
+        signals = tuple(signals)
         for s in signals:
             if s not in SIGNALS:
                 raise parameter_error("signals", s, f"among {SIGNALS}")

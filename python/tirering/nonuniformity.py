@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from . import _tirering, units
-from .errors import parameter_error, require_int, require_real
+from .errors import ParameterError, parameter_error, require_int, require_real
 from .units import UNBALANCE_MASS_MAX, UNBALANCE_RADIUS_MAX, length_hint
 
 #: Highest order of a run-out or stiffness series (SPEC §8: the harmonics reported).
@@ -124,7 +124,13 @@ class _Fourier:
         s = [0.0] * (order + 1)
         c[order] = amp * math.cos(order * ang)
         s[order] = amp * math.sin(order * ang)
-        return cls(tuple(c), tuple(s), label=f"H{order} {amp:g} at {math.degrees(ang):g} deg")
+        try:
+            return cls(tuple(c), tuple(s), label=f"H{order} {amp:g} at {math.degrees(ang):g} deg")
+        except ParameterError as e:
+            if getattr(e, "parameter", None) != f"{cls._name}.amplitude":
+                raise
+            # the series check reports the peak it found: name the amplitude given
+            raise parameter_error(e.parameter, amplitude, e.allowed) from None  # type: ignore[attr-defined]
 
     @classmethod
     def harmonics(cls, terms: Iterable[tuple[int, float, float]]) -> Any:
@@ -145,8 +151,13 @@ class _Fourier:
         interpolated by the trigonometric (Fourier) interpolant. A trace recorded in
         time order runs in decreasing theta: pass ``time_ordered=True``."""
         try:
-            arr = np.asarray(values, dtype=float)
-        except (TypeError, ValueError):
+            raw = np.asarray(values)
+            if np.iscomplexobj(raw):  # float() would drop the imaginary part silently
+                raise parameter_error(cls._name, raw.dtype.name, "real samples (not complex)")
+            arr = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError) as e:
+            if isinstance(e, ParameterError):
+                raise
             raise parameter_error(cls._name, type(values).__name__, "an array of numbers") from None
         if arr.ndim != 1:
             raise parameter_error(

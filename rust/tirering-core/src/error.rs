@@ -144,11 +144,17 @@ impl Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Check that a size-like input lies in `lo..=hi` (before anything is allocated).
+///
+/// The message states the range as `lo <= name <= hi` (no Rust range syntax).
 pub fn size_in(name: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
     if (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(Error::invalid(name, value as f64, format!("{lo}..={hi}")))
+        Err(Error::invalid(
+            name,
+            value as f64,
+            format!("an integer with {lo} <= {name} <= {hi}"),
+        ))
     }
 }
 

@@ -188,7 +188,7 @@ impl Study {
                     return Err(Error::invalid(
                         &format!("{group}.order"),
                         h.order as f64,
-                        format!("1..={n_orders} (the harmonics computed)"),
+                        format!("1 <= order <= {n_orders} (the harmonics computed)"),
                     ));
                 }
                 h.amplitude.validate(&format!("{group}.amplitude"))?;

@@ -61,7 +61,7 @@ pub fn static_points(
         return Err(Error::invalid(
             "loads",
             points.len() as f64,
-            format!("1..={MAX_STATIC_POINTS} (load, speed) points"),
+            format!("1 to {MAX_STATIC_POINTS} (load, speed) points"),
         ));
     }
     tire.validate()?;

@@ -344,10 +344,17 @@ fn solve_contact_with(
         Control::LoadedRadius(rl) => positive("loaded_radius", rl)?,
         Control::Load(fz) => positive("load", fz)?,
     }
+    let free = tire.free_radius();
     if let RollingRadius::Given(re) = rolling {
         positive("effective_radius", re)?;
+        if re >= free {
+            return Err(Error::invalid(
+                "effective_radius",
+                re,
+                format!("0 < effective_radius < R + h0 = {free} m (the free radius)"),
+            ));
+        }
     }
-    let free = tire.free_radius();
     if let Control::LoadedRadius(rl) = control
         && rl >= free
     {
@@ -529,6 +536,9 @@ fn out_of_reach(failure: &EvalFailure, load: f64, largest: f64) -> Error {
             allowed: allowed("the contact reaches the edge of the window (raise `window`)"),
         },
         EvalFailure::Fatal(Error::Interrupted) => Error::Interrupted,
+        // The contact iteration ran out of iterations: that is the iteration cap (or
+        // the method), not the load, so it stays a ConvergenceError.
+        EvalFailure::Fatal(e @ Error::NoConvergence { .. }) => e.clone(),
         EvalFailure::BottomOut | EvalFailure::NoContact | EvalFailure::Fatal(_) => {
             Error::BottomOut {
                 name: "load".into(),
