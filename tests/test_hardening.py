@@ -168,9 +168,9 @@ _CHILD = textwrap.dedent(
             _, runs = _tirering.simulate_cases(tire, 4000.0, 10 / 3.6, [case], dt=1e-6)
             print("finished", runs[0]["ok"], flush=True)
         else:
-            # a study evaluated by time stepping: 64 samples, seconds each
+            # a study evaluated by time stepping: 6400 samples, minutes in all
             study = {"unbalance_mass": ("uniform", 0.0, 0.02)}
-            _tirering.montecarlo_batch(tire, 4000.0, [20.0], study, 1, 0, 64, method="time")
+            _tirering.montecarlo_batch(tire, 4000.0, [20.0], study, 1, 0, 6400, method="time")
             print("finished", flush=True)
     except KeyboardInterrupt:
         print("interrupted", time.monotonic() - t0, flush=True)
