@@ -9,7 +9,9 @@ multi-harmonic trace of similar size used in its place.
 from __future__ import annotations
 
 import math
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -123,9 +125,17 @@ def reproduce(
             "runout_m": meas(2 * np.pi * np.arange(128) / 128),
         }
     ).to_csv(out / "fig4a_runout.csv", index=False)
+    # Each simulate_cases call releases the GIL and runs its cases on the core's thread
+    # pool; keeping several speeds in flight keeps every core busy to the end (one
+    # speed's cases alone leave cores idle while its slowest case finishes).
+    pool = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1))
     fig4 = {}
-    for v in (10.0, 80.0):
-        (r,) = simulate_cases(tire, v, [Case(runout=meas)], load=LOAD)
+    fig4_speeds = (10.0, 80.0)
+    for v, (r,) in zip(
+        fig4_speeds,
+        pool.map(lambda v: simulate_cases(tire, v, [Case(runout=meas)], load=LOAD), fig4_speeds),
+        strict=True,
+    ):
         assert isinstance(r, SimulationResult)
         fig4[f"{v:.0f} km/h"] = r
     save(plot.force_per_revolution(fig4), "fig4b_radial_force.png")
@@ -151,11 +161,23 @@ def reproduce(
         )
     sweep_rows = []
     keep: dict[tuple[str, float], SimulationResult] = {}
-    for v in tqdm(speeds, desc="Figs. 5-7 speed sweep", disable=quiet):
+
+    def at_speed(v: float) -> list[Any]:
         try:
-            results: list[Any] = simulate_cases(tire, v, list(cases.values()), load=LOAD)
+            return simulate_cases(tire, v, list(cases.values()), load=LOAD)
         except (ParameterError, ConvergenceError) as e:  # the setup at this speed failed
-            results = [e] * len(cases)
+            return [e] * len(cases)
+
+    with pool:
+        swept = list(
+            tqdm(
+                pool.map(at_speed, speeds),
+                total=len(speeds),
+                desc="Figs. 5-7 speed sweep",
+                disable=quiet,
+            )
+        )
+    for v, results in zip(speeds, swept, strict=True):
         for name, r in zip(cases, results, strict=True):
             if isinstance(r, Exception):
                 sweep_rows.append({"case": name, "speed_kmh": v, "ok": False, "error": str(r)})

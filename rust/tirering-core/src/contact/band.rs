@@ -295,6 +295,8 @@ impl BandSolver {
         max_iterations: usize,
     ) -> Result<Vector3<f64>> {
         let n = problem.grid.len;
+        // the active set of the last accepted step (none right after a rebuild)
+        let mut accepted_set = (!self.history.is_empty()).then(|| self.active.clone());
         self.predict();
         let mut it = 0;
         let mut last_du = f64::INFINITY;
@@ -343,6 +345,7 @@ impl BandSolver {
                 let hi = (gl + BAND_MARGIN).min(n - 1);
                 self.rebuild(problem, lo, hi);
                 prev_set = None;
+                accepted_set = None;
                 guard = None;
                 last_du = f64::INFINITY;
                 continue;
@@ -392,11 +395,15 @@ impl BandSolver {
             self.u -= &self.du;
             it += 1;
             self.iterations += 1;
-            if m < tol && same_set {
+            // at the first evaluation of a step: the set held since the last accepted step
+            let held = same_set || (it == 1 && accepted_set.as_ref() == Some(&self.active));
+            if m < tol && held {
                 // This correction is below tolerance and the active set held over two
-                // evaluations: the forces evaluated just before it are converged to
-                // within one sub-tolerance correction (~K * 1e-10 m); accept them
-                // rather than paying for another evaluation.
+                // evaluations (or, at the predicted iterate, since the last accepted
+                // step): the forces evaluated just before it are converged to within
+                // one sub-tolerance correction (~K * 1e-10 m); accept them rather than
+                // paying for another evaluation. (At low speed the predictor alone
+                // is that close: one evaluation per step.)
                 self.remember();
                 return Ok(self.force);
             }
