@@ -309,3 +309,18 @@ def test_fit_tir_of_a_folder_names_path(tmp_path, paper):
     with pytest.raises(tr.ParameterError) as info:
         tr.fit_tir(tmp_path, paper)
     assert info.value.parameter == "path"
+
+
+def test_tread_kinematics_bounds_its_angles(tire):
+    """Angles beyond the road side of the ring (degrees typed as rad) and more angles
+    than a trace may hold are refused before any work (SPEC §8)."""
+    for phi in ([10.0], [0.1, -2.0]):
+        with pytest.raises(tr.ParameterError) as info:
+            tr.tread_kinematics(tire, phi, 0.315, 0.3262)
+        assert info.value.parameter == "phi" and "pi/2" in info.value.allowed
+    top = tr.units.LIMITS["MAX_TRACE_SAMPLES"]
+    with pytest.raises(tr.ParameterError) as info:
+        tr.tread_kinematics(tire, np.zeros(top + 1), 0.315, 0.3262)
+    assert info.value.parameter == "phi" and str(top) in info.value.allowed
+    us, vs = tr.tread_kinematics(tire, np.linspace(-0.4, 0.4, 5), 0.315, 0.3262)
+    assert us.shape == vs.shape == (5,) and np.all(np.isfinite(us))

@@ -256,13 +256,22 @@ def tread_kinematics(
     ``beta`` (like ``phi``; zero if not given). A node is in contact where ``u_s < h0``.
     ``window`` only sets the bound on the drum radius."""
     tire = units.tire(tire)
+    top = units.LIMITS["MAX_TRACE_SAMPLES"]
     try:
         shape = np.shape(phi)
-        ph = np.atleast_1d(np.asarray(phi, dtype=float)).ravel()
+        count = int(np.prod(shape))
+        ph = np.atleast_1d(np.asarray(phi, dtype=float)).ravel() if count <= top else None
     except (TypeError, ValueError):
         raise parameter_error("phi", phi, "finite angles (rad)") from None
+    if ph is None:  # checked before the work and its outputs
+        raise parameter_error("phi", f"{count} angles", f"at most {top} angles")
     if ph.size == 0 or not np.all(np.isfinite(ph)):
         raise parameter_error("phi", phi, "finite angles (rad), at least one")
+    if np.max(np.abs(ph)) > units.WINDOW_MAX:
+        bad = float(ph[np.argmax(np.abs(ph))])
+        raise parameter_error(
+            "phi", bad, "|phi| <= pi/2 rad: tips on the road side of the ring (degrees? use rad)"
+        )
     cols = {}
     for name, v in (("u_b", u_b), ("v_b", v_b), ("beta", beta)):
         if v is not None:
