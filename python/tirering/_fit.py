@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from . import _tirering
 from .errors import ConvergenceError, ParameterError, parameter_error, require_real
+from .tir import PLAUSIBLE as TIR_PLAUSIBLE
 from .tir import mf61_targets, read_tir, rigid_ring_from_tir, tir_value
 from .units import KMH, SPEED_KMH_MAX
 
@@ -50,19 +51,20 @@ QUANTITIES: dict[str, tuple[str, bool, tuple[int, int] | None, str]] = {
 }
 #: Plausible SI range of each quantity's value and of a target load, for any road-vehicle
 #: tire: a value outside looks like another unit and is refused with the hint (SPEC §8).
+#: The ``ring_`` variants share the range of the quantity they are the standalone-ring
+#: reading of; the stiffness range is the ``.tir`` file's VERTICAL_STIFFNESS one.
 PLAUSIBLE: dict[str, tuple[float, float, str]] = {
     "deflection": (1e-5, 0.5, "m (mm? give metres: 17.3 mm is 0.0173)"),
-    "ring_deflection": (1e-5, 0.5, "m (mm? give metres: 17.3 mm is 0.0173)"),
     "contact_length": (1e-3, 1.5, "m (mm? give metres: 115 mm is 0.115)"),
-    "ring_contact_length": (1e-3, 1.5, "m (mm? give metres: 115 mm is 0.115)"),
     "effective_radius": (0.05, 1.5, "m (mm? give metres: 326 mm is 0.326)"),
     "free_radius": (0.05, 1.5, "m (mm? give metres: 332.5 mm is 0.3325)"),
-    "vertical_stiffness": (1e4, 1e8, "N/m (N/mm? give N/m: 287 N/mm is 287000)"),
-    "ring_vertical_stiffness": (1e4, 1e8, "N/m (N/mm? give N/m: 287 N/mm is 287000)"),
+    "vertical_stiffness": TIR_PLAUSIBLE["VERTICAL_STIFFNESS"],
     "coupled_frequency": (0.1, 5000.0, "Hz (rad/s? divide by 2 pi)"),
     "frequency": (0.1, 5000.0, "Hz (rad/s? divide by 2 pi)"),
     "load": (10.0, 2e5, "N (kN? give N: 4 kN is 4000)"),
 }
+for _q in ("deflection", "contact_length", "vertical_stiffness"):
+    PLAUSIBLE[f"ring_{_q}"] = PLAUSIBLE[_q]
 #: Default free fields (SPEC §11).
 DEFAULT_FREE = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t", "h0")
 #: Fields allowed to be zero (SPEC §8): fitted linearly with lower bound 0.
