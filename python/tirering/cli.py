@@ -205,15 +205,21 @@ def load_tire(path: str | None) -> Tire:
     paper's tire)."""
     if path is None:
         return Tire.paper_205_55r16()
-    p = _input_file("--tire", path)
+    return _tire_file("--tire", path)
+
+
+def _tire_file(flag: str, path: str) -> Tire:
+    """The tire in the TOML or ``.tir`` file ``path`` given with ``flag``; a file that
+    is not a tire file, or cannot be read, is one CLI error line naming the flag."""
+    p = _input_file(flag, path)
     try:
         return Tire.from_file(p)
     except ParameterError as e:
         if getattr(e, "parameter", None) == "path":
-            raise CliError(f"--tire: {path}: not a .toml or .tir tire file") from None
+            raise CliError(f"{flag}: {path}: not a .toml or .tir tire file") from None
         raise
     except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError) as e:
-        raise CliError(f"--tire: cannot read {path}: {e}") from None
+        raise CliError(f"{flag}: cannot read {path}: {e}") from None
 
 
 def read_toml(flag: str, path: str) -> dict[str, Any]:
@@ -1116,13 +1122,7 @@ def _start_tire(text: str) -> Tire:
         return Tire.paper_205_55r16()
     if not Path(text).exists():
         raise CliError(f"--start: not 'paper' and no such file: {text}")
-    p = _input_file("--start", text)
-    try:
-        return Tire.from_file(p)
-    except ParameterError as e:
-        if getattr(e, "parameter", None) == "path":
-            raise CliError(f"--start: {text}: not a .toml or .tir tire file") from None
-        raise
+    return _tire_file("--start", text)
 
 
 @command(
