@@ -64,9 +64,10 @@ class Clock:
 
 
 def _cpu() -> float:
-    own = resource.getrusage(resource.RUSAGE_SELF)
+    # this process to the nanosecond (rusage counts in scheduler ticks, too coarse for
+    # calls of a few milliseconds), plus the children (the reproduce subprocess)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    return time.process_time() + kids.ru_utime + kids.ru_stime
 
 
 def best(fn, repeat: int) -> Clock:
@@ -107,8 +108,8 @@ def main() -> None:
     m_a, y1 = 0.015, 0.2e-3
     kw = {"unbalance": tr.Unbalance(m_a), "runout": tr.Runout.harmonic(y1)}
 
-    # 1: time stepping per revolution: the run from the static start with 10 more
-    # analysed revolutions, minus the same run with the default 2, over 8 revolutions
+    # 1: time stepping per revolution: the run from the static start with 10 analysed
+    # revolutions minus the same run with the default 2, over the revolutions it adds
     tr.simulate(tire, 120.0, **kw)  # warm the process (imports, thread pool)
     # (a build from before the periodic start has no `start`: it starts static)
     try:
@@ -118,8 +119,9 @@ def main() -> None:
         static = kw
     short = best(lambda: tr.simulate(tire, 120.0, **static), 3)
     long = best(lambda: tr.simulate(tire, 120.0, revolutions=10, **static), 3)
-    rev_wall, rev_cpu = (long.wall - short.wall) / 8, (long.cpu - short.cpu) / 8
     sim_static = tr.simulate(tire, 120.0, **static)
+    added = tr.simulate(tire, 120.0, revolutions=10, **static).revolutions - sim_static.revolutions
+    rev_wall, rev_cpu = (long.wall - short.wall) / added, (long.cpu - short.cpu) / added
     st = tr.static_state(tire, 4000.0, 120.0)
     with Clock() as peer:
         fz_peer = peer_revolution(tire, st, sim_static, m_a, y1)

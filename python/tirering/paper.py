@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -75,81 +75,13 @@ def reproduce(
         fig.savefig(out / name, dpi=140)
         plt.close(fig)
 
-    # ring modes and the standalone contact (Fig. 3)
-    freqs = natural_frequencies(tire, n_max=10)
-    freqs.to_csv(out / "natural_frequencies.csv", index=False)
-    for n in range(4):
-        note(f"f_{n}", float(freqs.f_rot_fwd[n]), "Hz", f"ring mode n={n} at rest")
-    note("k_point", point_load_stiffness(tire), "N/m", "radial point-load stiffness R/T_uu(0)")
-    contacts = [
-        solve_contact(tire, load) for load in tqdm(FIG3_LOADS, desc="Fig. 3 contact", disable=quiet)
-    ]
-    save(plot.contact_pressure(contacts), "fig3_contact_pressure.png")
-    pd.concat([c.to_frame().assign(load=c.fz) for c in contacts], ignore_index=True).to_csv(
-        out / "fig3_contact_pressure.csv", index=False
-    )
-    table = load_deflection(tire, FIG3_LOADS)
-    table.to_csv(out / "load_deflection.csv", index=False)
-    save(plot.load_deflection(table), "load_deflection.png")
-    c4 = contacts[FIG3_LOADS.index(LOAD)]
-    note("deflection_4kN", c4.deflection, "m", "standalone ring, 4 kN (R + h0 - R_l)")
-    note("contact_length_4kN", c4.contact_length, "m", "standalone ring, 4 kN")
-    note("effective_radius_4kN", c4.effective_radius, "m", "standalone ring, 4 kN, at rest")
-    row4 = table[table.load == LOAD].iloc[0]
-    note("tangent_stiffness_4kN", float(row4.tangent_stiffness), "N/m", "standalone ring")
-    centre_dip = [float(c.line_load[len(c.phi) // 2] / c.line_load.max()) for c in contacts]
-    note("centre_to_peak_6kN", centre_dip[-1], "-", "line load at centre / max (1 = no dip)")
-
-    # the fixed-spindle setup
-    st = static_state(tire, LOAD, 120.0)
-    note("spindle_height_120kmh", st["loaded_radius"], "m", "coupled static state, 4 kN")
-    note("effective_radius_120kmh", st["effective_radius"], "m", "nominal R_e at 120 km/h")
-    note(
-        "tangent_vertical_stiffness",
-        st["tangent_vertical_stiffness"],
-        "N/m",
-        "coupled static state on the fixed spindle, 120 km/h",
-    )
-    for i, f in enumerate(st["coupled_frequencies_hz"]):
-        note(f"coupled_mode_{i + 1}", float(f), "Hz", "belt modes with the contact")
-
-    # Fig. 4: run-out only
+    # The time stepping is nearly all of the work: every run is submitted first, so that
+    # the modal, contact and plotting work below (Python, mostly holding the GIL) overlaps
+    # with it. Each simulate_cases call releases the GIL and runs its cases on the core's
+    # thread pool; keeping several speeds in flight keeps every core busy to the end (one
+    # speed's cases alone leave cores idle while its slowest case finishes). The slowest
+    # runs (the lowest speeds: most steps per revolution) go first.
     meas = measured_like()
-    save(
-        plot.runout_trace(meas, "'Measured-like' run-out (stand-in for paper Fig. 4a)"),
-        "fig4a_runout.png",
-    )
-    pd.DataFrame(
-        {
-            "angle_deg": np.arange(128) * 360 / 128,
-            "runout_m": meas(2 * np.pi * np.arange(128) / 128),
-        }
-    ).to_csv(out / "fig4a_runout.csv", index=False)
-    # Each simulate_cases call releases the GIL and runs its cases on the core's thread
-    # pool; keeping several speeds in flight keeps every core busy to the end (one
-    # speed's cases alone leave cores idle while its slowest case finishes).
-    pool = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1))
-    fig4 = {}
-    fig4_speeds = (10.0, 80.0)
-    for v, (r,) in zip(
-        fig4_speeds,
-        pool.map(lambda v: simulate_cases(tire, v, [Case(runout=meas)], load=LOAD), fig4_speeds),
-        strict=True,
-    ):
-        assert isinstance(r, SimulationResult)
-        fig4[f"{v:.0f} km/h"] = r
-    save(plot.force_per_revolution(fig4), "fig4b_radial_force.png")
-    h4 = fig4["10 km/h"].harmonics("fz")
-    h4.to_csv(out / "fig4b_harmonics_10kmh.csv", index=False)
-    note(
-        "fig4b_rfv_pp_10kmh",
-        fig4["10 km/h"].peak_to_peak("fz"),
-        "N",
-        "overall peak-to-peak of Fz, measured-like run-out, 10 km/h",
-    )
-    note("fig4b_rfv_h1_pp_10kmh", float(h4.peak_to_peak[0]), "N", "H1 peak-to-peak, 10 km/h")
-
-    # Figs. 5–7: one sweep, every case sharing the setup at each speed
     cases: dict[str, Case] = {
         "unbalanced": Case(unbalance=Unbalance(M_A)),
         "counterbalanced": Case(unbalance=Unbalance(M_A), counterbalance=True),
@@ -159,8 +91,6 @@ def reproduce(
         cases[f"runout+unbalance@{a:.0f}"] = Case(
             unbalance=Unbalance(M_A, math.radians(a)), runout=Runout.harmonic(Y1, 0.0)
         )
-    sweep_rows = []
-    keep: dict[tuple[str, float], SimulationResult] = {}
 
     def at_speed(v: float) -> list[Any]:
         try:
@@ -168,15 +98,97 @@ def reproduce(
         except (ParameterError, ConvergenceError) as e:  # the setup at this speed failed
             return [e] * len(cases)
 
-    with pool:
-        swept = list(
-            tqdm(
-                pool.map(at_speed, speeds),
-                total=len(speeds),
-                desc="Figs. 5-7 speed sweep",
-                disable=quiet,
-            )
+    pool = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1))
+    fig4_speeds = (10.0, 80.0)
+    fig4_runs = {
+        v: pool.submit(simulate_cases, tire, v, [Case(runout=meas)], load=LOAD) for v in fig4_speeds
+    }
+    sweep_runs = {v: pool.submit(at_speed, v) for v in sorted(speeds)}
+
+    # On an error or Ctrl-C here, the queued runs are dropped rather than waited for.
+    try:
+        # ring modes and the standalone contact (Fig. 3)
+        freqs = natural_frequencies(tire, n_max=10)
+        freqs.to_csv(out / "natural_frequencies.csv", index=False)
+        for n in range(4):
+            note(f"f_{n}", float(freqs.f_rot_fwd[n]), "Hz", f"ring mode n={n} at rest")
+        note("k_point", point_load_stiffness(tire), "N/m", "radial point-load stiffness R/T_uu(0)")
+        contacts = [
+            solve_contact(tire, load)
+            for load in tqdm(FIG3_LOADS, desc="Fig. 3 contact", disable=quiet)
+        ]
+        save(plot.contact_pressure(contacts), "fig3_contact_pressure.png")
+        pd.concat([c.to_frame().assign(load=c.fz) for c in contacts], ignore_index=True).to_csv(
+            out / "fig3_contact_pressure.csv", index=False
         )
+        table = load_deflection(tire, FIG3_LOADS)
+        table.to_csv(out / "load_deflection.csv", index=False)
+        save(plot.load_deflection(table), "load_deflection.png")
+        c4 = contacts[FIG3_LOADS.index(LOAD)]
+        note("deflection_4kN", c4.deflection, "m", "standalone ring, 4 kN (R + h0 - R_l)")
+        note("contact_length_4kN", c4.contact_length, "m", "standalone ring, 4 kN")
+        note("effective_radius_4kN", c4.effective_radius, "m", "standalone ring, 4 kN, at rest")
+        row4 = table[table.load == LOAD].iloc[0]
+        note("tangent_stiffness_4kN", float(row4.tangent_stiffness), "N/m", "standalone ring")
+        centre_dip = [float(c.line_load[len(c.phi) // 2] / c.line_load.max()) for c in contacts]
+        note("centre_to_peak_6kN", centre_dip[-1], "-", "line load at centre / max (1 = no dip)")
+
+        # the fixed-spindle setup
+        st = static_state(tire, LOAD, 120.0)
+        note("spindle_height_120kmh", st["loaded_radius"], "m", "coupled static state, 4 kN")
+        note("effective_radius_120kmh", st["effective_radius"], "m", "nominal R_e at 120 km/h")
+        note(
+            "tangent_vertical_stiffness",
+            st["tangent_vertical_stiffness"],
+            "N/m",
+            "coupled static state on the fixed spindle, 120 km/h",
+        )
+        for i, f in enumerate(st["coupled_frequencies_hz"]):
+            note(f"coupled_mode_{i + 1}", float(f), "Hz", "belt modes with the contact")
+
+        # Fig. 4: run-out only
+        save(
+            plot.runout_trace(meas, "'Measured-like' run-out (stand-in for paper Fig. 4a)"),
+            "fig4a_runout.png",
+        )
+        pd.DataFrame(
+            {
+                "angle_deg": np.arange(128) * 360 / 128,
+                "runout_m": meas(2 * np.pi * np.arange(128) / 128),
+            }
+        ).to_csv(out / "fig4a_runout.csv", index=False)
+        fig4 = {}
+        for v, run in fig4_runs.items():
+            (r,) = run.result()
+            assert isinstance(r, SimulationResult)
+            fig4[f"{v:.0f} km/h"] = r
+        save(plot.force_per_revolution(fig4), "fig4b_radial_force.png")
+        h4 = fig4["10 km/h"].harmonics("fz")
+        h4.to_csv(out / "fig4b_harmonics_10kmh.csv", index=False)
+        note(
+            "fig4b_rfv_pp_10kmh",
+            fig4["10 km/h"].peak_to_peak("fz"),
+            "N",
+            "overall peak-to-peak of Fz, measured-like run-out, 10 km/h",
+        )
+        note("fig4b_rfv_h1_pp_10kmh", float(h4.peak_to_peak[0]), "N", "H1 peak-to-peak, 10 km/h")
+
+        for _ in tqdm(
+            as_completed(sweep_runs.values()),
+            total=len(sweep_runs),
+            desc="Figs. 5-7 speed sweep",
+            disable=quiet,
+        ):
+            pass
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+    # Figs. 5–7: one sweep, every case sharing the setup at each speed
+    sweep_rows = []
+    keep: dict[tuple[str, float], SimulationResult] = {}
+    swept = [sweep_runs[v].result() for v in speeds]
     for v, results in zip(speeds, swept, strict=True):
         for name, r in zip(cases, results, strict=True):
             if isinstance(r, Exception):
