@@ -176,6 +176,24 @@ def test_noise_free_linear_data_recovered_exactly_orders_1_to_3(tire):
             assert p.loc[k, "peak_to_peak"] == pytest.approx(t.iloc[k - 1].peak_to_peak, rel=1e-6)
 
 
+def test_forecast_of_one_signal_equals_its_rows_of_the_full_forecast(tire):
+    """``predict(signals="fz")`` (one signal by name) and ``("my",)`` give the rows, the
+    propagated sd and the model-error share, of those signals in the full forecast: the
+    model-error scale is the largest harmonic of the kind at that speed, whichever
+    signals are asked for."""
+    m = _linear_rows(tire, [40.0, 100.0, 160.0], **_sources())
+    res = identify(tire, m, load=LOAD)
+    full = res.predict([60.0, 200.0], ("fz", "fx", "my"))
+    cols = ["peak_to_peak", "phase", "sd_peak_to_peak", "sd_phase"]
+    for signals in ("fz", ("fx",), ("my",)):
+        one = res.predict([60.0, 200.0], signals)
+        name = signals if isinstance(signals, str) else signals[0]
+        assert set(one.signal) == {name}
+        ref = full[full.signal == name].reset_index(drop=True)
+        np.testing.assert_allclose(one[cols].to_numpy(), ref[cols].to_numpy(), rtol=1e-12)
+        assert (one.sd_peak_to_peak > 0).all()
+
+
 def test_residual_noise_estimate_when_no_sd_columns(tire):
     clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
     rng = np.random.default_rng(5)

@@ -187,6 +187,23 @@ def test_speed_sweep_rows_and_failed_case_is_kept(tire):
     assert g.fz_h1_pp[120.0] > g.fz_h1_pp[60.0]
 
 
+def test_runout_beyond_the_tread_gets_a_mm_hint_only_when_far_beyond(tire):
+    """13 mm and 40 mm given in metres are too large (h0 = 12.5 mm) but not absurd: the
+    refusal names the limit and does not guess mm. At a light load the static deflection
+    is the limit and 0.03 (over 4x it) gets the hint."""
+    for value in (0.013, 0.04):
+        with pytest.raises(tr.ParameterError) as e:
+            tr.simulate(tire, 60.0, runout=tr.Runout.harmonic(value))
+        assert e.value.parameter == "runout.amplitude" and e.value.value == value
+        assert "looks like mm" not in str(e.value)
+    light = 600.0
+    with pytest.raises(tr.ParameterError) as e:
+        tr.simulate(tire, 60.0, load=light, runout=tr.Runout.harmonic(0.03))
+    deflection = tr.solve_contact(tire, light).deflection
+    assert 0.03 >= 4 * deflection
+    assert "looks like mm" in str(e.value)
+
+
 def test_bad_rolling_inputs(tire):
     with pytest.raises(tr.ParameterError, match="unbalance.mass"):
         tr.Unbalance(-0.01)

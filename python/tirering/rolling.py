@@ -82,7 +82,9 @@ class Case:
             if worst < tire.h0 and worst < deflection:
                 continue
             limit = min(tire.h0, deflection)
-            hint = f"; {units.length_hint(worst)}" if worst * 1e-3 < limit else ""
+            # the mm hint only where the value is far beyond the limit (0.2 for 0.2 mm),
+            # not for a run-out that is a little too large (13 mm against h0 = 12.5 mm)
+            hint = f"; {units.length_hint(worst)}" if worst >= 4 * limit else ""
             raise parameter_error(
                 f"{name}.amplitude",
                 worst,
