@@ -183,6 +183,7 @@ class SimulationResult(_Harmonics):
     steps_per_rev: int
     revolutions: int
     first_analysed: int
+    shooting_jumps: int
     highest_mode_hz: float
     dt_max: float
     loaded_radius: float
@@ -305,6 +306,7 @@ def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) ->
         steps_per_rev=d["steps_per_rev"],
         revolutions=d["revolutions"],
         first_analysed=d["first_analysed"],
+        shooting_jumps=d["shooting_jumps"],
         highest_mode_hz=d["highest_mode_hz"],
         dt_max=d["dt_max"],
         loaded_radius=setup["loaded_radius"],
@@ -453,10 +455,12 @@ def simulate(
     the static deflection; its mean is a uniform radius change (it shifts the mean
     forces, no harmonic). ``dt`` (s) defaults to min(1e-4, 1/360 rev, a tenth of the
     highest coupled belt period) and is rounded down to whole steps per revolution; a
-    larger ``dt`` than that bound is a ParameterError. The run stops once the harmonics
-    of two consecutive revolutions agree to ``steady_tol``; then ``revolutions`` more are
-    analysed. ``start="periodic"`` (default) starts the belt on the periodic motion the
-    fast solver predicts, so that only the non-linear remainder has to decay;
+    larger ``dt`` than that bound is a ParameterError. The analysed window is the last
+    ``revolutions`` revolutions, each of whose harmonics 1..10 agrees to ``steady_tol`` with
+    the revolution before it (3 revolutions at least). ``start="periodic"`` (default)
+    starts the belt on the periodic motion the fast solver predicts and corrects that
+    start by shooting (a Newton step on the periodic orbit at a revolution boundary,
+    counted in ``shooting_jumps``) while the transient it removes is significant;
     ``start="static"`` starts it at rest in the static state (the same harmonics within
     ``steady_tol``, after more revolutions). ``contact=False`` leaves the belt on its rim
     springs alone (for checks)."""

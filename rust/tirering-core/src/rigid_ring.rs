@@ -8,7 +8,7 @@
 //! the step matrix uses `K - J`; without contact the scheme conserves the energy of
 //! the undamped ring exactly.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::error::{Error, Result};
 use crate::params::Tire;
@@ -130,6 +130,36 @@ impl Newmark {
         let a = (q - s.q) * (4.0 / (dt * dt)) - s.v * (4.0 / dt) - s.a;
         RingState { q, v, a }
     }
+
+    /// One step of the linearised belt without forcing: the contact force is `J q`
+    /// (the contact's linear part about the static state), nothing else acts.
+    pub fn free_step(&self, s: &RingState) -> RingState {
+        self.step(s, &(self.jac * s.q))
+    }
+
+    /// The free linearised belt started from displacement `q` and velocity `v` (with
+    /// its consistent acceleration).
+    pub fn free_state(&self, q: Vector3<f64>, v: Vector3<f64>) -> RingState {
+        self.initial(q, v, self.jac * q)
+    }
+
+    /// Transition matrix of `steps` [`Newmark::free_step`]s on the state `(q, v)`:
+    /// column i is where the unit state e_i ends. Over one revolution this is the
+    /// monodromy of the belt's transient about a periodic motion (the contact is
+    /// quasi-static, so the belt's six states are all the memory the run has).
+    pub fn transition(&self, steps: usize) -> Matrix6<f64> {
+        let mut phi = Matrix6::zeros();
+        for i in 0..6 {
+            let e = Vector6::from_fn(|r, _| if r == i { 1.0 } else { 0.0 });
+            let mut s = self.free_state(e.fixed_rows::<3>(0).into(), e.fixed_rows::<3>(3).into());
+            for _ in 0..steps {
+                s = self.free_step(&s);
+            }
+            phi.fixed_view_mut::<3, 1>(0, i).copy_from(&s.q);
+            phi.fixed_view_mut::<3, 1>(3, i).copy_from(&s.v);
+        }
+        phi
+    }
 }
 
 #[cfg(test)]
@@ -157,6 +187,56 @@ mod tests {
             s = nm.step(&s, &Vector3::zeros());
         }
         assert_relative_eq!(ring.energy(&s.q, &s.v), e0, max_relative = 1e-10);
+    }
+
+    #[test]
+    fn transition_of_the_undamped_ring_is_the_newmark_rotation() {
+        // average-acceleration Newmark turns the undamped oscillator's phase by
+        // 2 atan(w dt / 2) per step and keeps its amplitude: a closed form of the map
+        let t = Tire {
+            zeta_bx: 0.0,
+            zeta_bz: 0.0,
+            zeta_bt: 0.0,
+            ..Tire::paper_205_55r16()
+        };
+        let ring = RigidRing::new(&t, 0.0, 0.33);
+        let (dt, steps) = (1.5e-4, 616);
+        let phi = Newmark::new(ring, Matrix3::zeros(), dt)
+            .unwrap()
+            .transition(steps);
+        for i in 0..3 {
+            let w = (ring.stiffness[i] / ring.mass[i]).sqrt();
+            let th = steps as f64 * 2.0 * (w * dt / 2.0).atan();
+            let expect = [[th.cos(), th.sin() / w], [-w * th.sin(), th.cos()]];
+            for (r, row) in expect.iter().enumerate() {
+                for (c, x) in row.iter().enumerate() {
+                    let got = phi[(i + 3 * r, i + 3 * c)];
+                    assert!(
+                        (got - x).abs() < 1e-9 * (1.0 + x.abs()),
+                        "{i} {r} {c}: {got} {x}"
+                    );
+                }
+            }
+            // the DOFs are uncoupled without contact
+            for j in (0..3).filter(|&j| j != i) {
+                assert_eq!(phi[(i, j)], 0.0);
+                assert_eq!(phi[(i + 3, j + 3)], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn transition_composes_over_revolutions() {
+        // with contact coupling and damping: two revolutions are the first one squared
+        let t = Tire::paper_205_55r16();
+        let ring = RigidRing::new(&t, 0.01, 0.3);
+        let jac = Matrix3::new(-3e4, 1e3, 2e3, 5e2, -2.5e5, -1e3, 4e3, 2e2, -6e3);
+        let nm = Newmark::new(ring, jac, 1e-4).unwrap();
+        let one = nm.transition(300);
+        let two = nm.transition(600);
+        let err = (two - one * one).abs().max();
+        assert!(err < 1e-10 * (1.0 + two.abs().max()), "{err:e}");
+        assert!(one.iter().all(|x| x.is_finite()) && one.abs().max() > 1e-3);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::contact::{BandSolver, ContactOptions, ContactProblem, Road, Tread};
 use crate::error::{Error, Result, size_in};
@@ -30,10 +30,13 @@ pub struct RollingOptions {
     /// Time step (s); `None`: min(1e-4 s, 1/360 revolution, a tenth of the highest
     /// coupled belt period). Rounded down to a whole number of steps per revolution.
     pub dt: Option<f64>,
-    /// Steady revolutions analysed once steady state is detected.
+    /// Revolutions analysed: the last ones of the run, each of which agrees with the
+    /// revolution before it (see `steady_tol`); the run takes 3 revolutions at least.
     pub analyse_revolutions: usize,
-    /// Steady when the complex harmonics 1..=10 of two consecutive revolutions differ
-    /// by less than this fraction of the largest harmonic.
+    /// A revolution agrees with the one before it when their complex harmonics 1..=10
+    /// of Fz, Fx and My / R differ by less than this fraction of its largest harmonic
+    /// (plus 1e-8 of the load). Revolutions separated by a shooting jump
+    /// ([`Start::Periodic`]) are never compared.
     pub steady_tol: f64,
     /// Give up (ConvergenceError) after this many revolutions.
     pub max_revolutions: usize,
@@ -52,6 +55,13 @@ pub enum Start {
     Static,
     /// The belt on the periodic motion the linear model predicts (its position and
     /// velocity at t = 0): only the non-linear remainder is left to decay (default).
+    /// That remainder is then removed by shooting: after a revolution from `x0 = (q, v)`
+    /// to `x1`, while no revolution agrees with its predecessor yet, the run jumps at the
+    /// revolution boundary to `x0 + (I - Phi)^-1 (x1 - x0)` (`Phi` the one-revolution
+    /// transition of the free linearised belt), if the transient this removes peaks
+    /// above a quarter of the steady allowance in the spindle forces and below the one
+    /// the previous jump removed, and the analysed window still fits in
+    /// `max_revolutions` (docs/model.md, steady state).
     Periodic,
 }
 
@@ -143,6 +153,9 @@ pub struct Simulation {
     pub my_harmonics: (f64, Vec<Harmonic>),
     /// Overall peak-to-peak of fz, fx, my over the window.
     pub peak_to_peak: [f64; 3],
+    /// Shooting corrections of the periodic start (jumps to the corrected
+    /// revolution-boundary state, see [`RollingOptions`]); 0 from the static start.
+    pub shooting_jumps: usize,
     /// Chord iterations per step (mean).
     pub iterations_per_step: f64,
     /// Jacobian factorisations during the run.
@@ -189,6 +202,84 @@ fn periodic_start(setup: &Setup, nu: &NonUniformity) -> Result<(Vector3<f64>, Ve
     Ok((q, v))
 }
 
+/// The shooting correction of the periodic start: a Newton step on the periodic
+/// orbit of the belt. The contact is quasi-static, so a revolution run from the belt
+/// state `x0 = (q, v)` ending at `x1` is a map `x1 = P(x0)` whose fixed point is the
+/// steady state; linearised about it, `P(x0 + d) ~ x1 + Phi d` with `Phi` the
+/// one-revolution transition of the free linearised belt (Newmark with the setup's
+/// contact Jacobian, [`Newmark::transition`]), so `x* = x0 + (I - Phi)^-1 (x1 - x0)`.
+#[derive(Debug)]
+struct Shooting<'a> {
+    nm: &'a Newmark,
+    per_rev: usize,
+    /// `(I - Phi)`, LU-factorised; `None` if singular (an undamped belt turning at
+    /// one of its own frequencies: no correction then).
+    lu: Option<nalgebra::LU<f64, nalgebra::U6, nalgebra::U6>>,
+    /// Weighted spindle-force peak of the transient the last jump removed.
+    last_peak: f64,
+    /// Jumps made.
+    jumps: usize,
+}
+
+impl<'a> Shooting<'a> {
+    fn new(nm: &'a Newmark, per_rev: usize) -> Self {
+        let lu = (Matrix6::identity() - nm.transition(per_rev)).lu();
+        let lu = lu.is_invertible().then_some(lu);
+        Shooting {
+            nm,
+            per_rev,
+            lu,
+            last_peak: f64::INFINITY,
+            jumps: 0,
+        }
+    }
+
+    /// Peak over one revolution of the spindle force (Fx, Fz, My / R) of the free
+    /// linearised belt started from the state `(dq, dv)`.
+    fn transient_peak(&self, dq: Vector3<f64>, dv: Vector3<f64>, radius: f64) -> f64 {
+        let ring = self.nm.ring();
+        let w = Vector3::new(1.0, 1.0, 1.0 / radius);
+        let mut s = self.nm.free_state(dq, dv);
+        let mut peak = ring.rim_force(&s.q, &s.v).component_mul(&w).amax();
+        for _ in 0..self.per_rev {
+            s = self.nm.free_step(&s);
+            peak = peak.max(ring.rim_force(&s.q, &s.v).component_mul(&w).amax());
+        }
+        peak
+    }
+
+    /// The corrected state for a revolution run from `x0` to `x1`, when the
+    /// transient it removes (its spindle-force peak over the next revolution) exceeds
+    /// `threshold` and is smaller than the one the previous jump removed (the
+    /// iteration converges); `None` otherwise.
+    fn correction(
+        &mut self,
+        x0: (Vector3<f64>, Vector3<f64>),
+        x1: (Vector3<f64>, Vector3<f64>),
+        radius: f64,
+        threshold: f64,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let lu = self.lu.as_ref()?;
+        let r = Vector6::from_fn(|i, _| {
+            if i < 3 {
+                x1.0[i] - x0.0[i]
+            } else {
+                x1.1[i - 3] - x0.1[i - 3]
+            }
+        });
+        let d = lu.solve(&r)?;
+        let q = x0.0 + d.fixed_rows::<3>(0);
+        let v = x0.1 + d.fixed_rows::<3>(3);
+        // the transient left at x1: the jump's size as it would show in the forces
+        let peak = self.transient_peak(q - x1.0, v - x1.1, radius);
+        if !(peak.is_finite() && peak > threshold && peak < self.last_peak) {
+            return None;
+        }
+        self.last_peak = peak;
+        Some((q, v))
+    }
+}
+
 /// The error of a run whose tread really lifts off the road: it names what the user
 /// set — the largest non-uniformity (run-out, rim run-out, unbalance) — with its
 /// value and the load, rather than a made-up load.
@@ -222,8 +313,9 @@ fn lift_off_cause(setup: &Setup, nu: &NonUniformity) -> Error {
     }
 }
 
-/// Simulate the rolling tire with the given non-uniformities until the spindle-force
-/// harmonics are steady, then analyse `analyse_revolutions` whole revolutions.
+/// Simulate the rolling tire with the given non-uniformities until the last
+/// `analyse_revolutions` whole revolutions are steady (each agrees with the one
+/// before it) and analyse those.
 pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Result<Simulation> {
     opts.validate()?;
     nu.validate()?;
@@ -266,9 +358,10 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         None => 1e-4_f64.min(t_rev / 360.0).min(dt_max),
     };
     let per_rev_f = (t_rev / dt_req - 1e-9).ceil();
-    // At least three revolutions to see a steady state, plus those analysed, must fit
-    // in the step budget; checked before the histories grow.
-    let least = (3 + opts.analyse_revolutions) as f64;
+    // The fewest revolutions a steady answer takes (the analysed ones and the one
+    // the first of them is compared with, three at least) must fit in the step
+    // budget; checked before the histories grow.
+    let least = (opts.analyse_revolutions + 1).max(3) as f64;
     if per_rev_f * least > MAX_STEPS as f64 {
         return Err(Error::invalid(
             "dt",
@@ -398,10 +491,17 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     for (b, q) in belt.iter_mut().zip(st.q.iter()) {
         b.push(*q);
     }
+    // The steady test of each revolution against the one before it, and the
+    // shooting correction of the periodic start (see [`Shooting`]).
+    let mut shooting = (opts.start == Start::Periodic).then(|| Shooting::new(&nm, per_rev));
+    let mut rev_start = (st.q, st.v);
     let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
-    // change of the harmonics between the last two revolutions (N), for the report
+    // change of the harmonics between the last two compared revolutions (N), for the
+    // report
     let mut last_change = f64::INFINITY;
-    let mut steady_at: Option<usize> = None;
+    // revolutions in a row (the last one included) that agree with the one before
+    let mut agreeing = 0usize;
+    let mut done = false;
     let mut rev = 0;
     let mut step = 0usize;
     while rev < opts.max_revolutions {
@@ -431,45 +531,83 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
             }
         }
         rev += 1;
-        if let Some(s) = steady_at {
-            if rev >= s + opts.analyse_revolutions {
-                break;
-            }
-            continue;
-        }
         let start = (rev - 1) * per_rev;
         let cur: Vec<Vec<(f64, f64)>> = (0..3)
             .map(|c| complex_harmonics(&hist[c][start..start + per_rev], per_rev, nh))
             .collect();
-        if let Some(p) = &prev {
-            let mut diff = 0.0_f64;
-            let mut scale = 0.0_f64;
-            for c in 0..3 {
-                // moments are compared as forces at the ring radius
-                let w = if c == 2 { 1.0 / tire.r } else { 1.0 };
-                for k in 0..nh {
-                    let (a, b) = cur[c][k];
-                    let (pa, pb) = p[c][k];
-                    diff = diff.max(w * (a - pa).hypot(b - pb));
-                    scale = scale.max(w * a.hypot(b));
+        // the steady criterion's scale: the largest harmonic of Fz, Fx and My / R
+        // (moments are compared as forces at the ring radius)
+        let weight = |c: usize| if c == 2 { 1.0 / tire.r } else { 1.0 };
+        let scale = (0..3)
+            .flat_map(|c| cur[c].iter().map(move |(a, b)| weight(c) * a.hypot(*b)))
+            .fold(0.0_f64, f64::max);
+        // absolute floor: 1e-8 of the load, the level of the contact tolerance
+        // (1e-10 m against a contact stiffness of ~3e5 N/m)
+        let allowed = opts.steady_tol * scale + 1e-8 * setup.load;
+        agreeing = match &prev {
+            Some(p) => {
+                let mut diff = 0.0_f64;
+                for c in 0..3 {
+                    for k in 0..nh {
+                        let (a, b) = cur[c][k];
+                        let (pa, pb) = p[c][k];
+                        diff = diff.max(weight(c) * (a - pa).hypot(b - pb));
+                    }
                 }
+                last_change = diff;
+                if diff <= allowed { agreeing + 1 } else { 0 }
             }
-            // absolute floor: 1e-8 of the load, the level of the contact tolerance
-            // (1e-10 m against a contact stiffness of ~3e5 N/m)
-            last_change = diff;
-            if rev >= 3 && diff <= opts.steady_tol * scale + 1e-8 * setup.load {
-                steady_at = Some(rev);
+            None => 0,
+        };
+        prev = Some(cur);
+        if rev >= 3 && agreeing >= opts.analyse_revolutions {
+            done = true;
+            break;
+        }
+        // A jump is tried only while no revolution agrees yet (else the agreeing
+        // ones would be thrown away), and only when the revolutions a jump needs
+        // after it (the window plus the one it is compared with) still fit.
+        if agreeing == 0
+            && rev + opts.analyse_revolutions < opts.max_revolutions
+            && let Some(sh) = shooting.as_mut()
+            && let Some((q, v)) = sh.correction(rev_start, (st.q, st.v), tire.r, 0.25 * allowed)
+        {
+            // jump to the corrected state at this revolution boundary: the contact
+            // solved afresh there (its predictor knows nothing of the jump), the
+            // Newmark acceleration made consistent, the boundary sample replaced
+            let t = step as f64 * dt;
+            let mut trial = band.clone();
+            if let Some(b) = trial.as_mut() {
+                b.forget_history();
+            }
+            let mut trial_tread = tread.clone();
+            update_tread(&mut trial_tread, t, q[2]);
+            if let Ok(fc) = contact(&trial_tread, &q, &mut trial) {
+                band = trial;
+                tread = trial_tread;
+                st = nm.initial(q, v, fc + f_unbalance(t, q[2]));
+                let fs = nm.ring().rim_force(&st.q, &st.v) + f_counter(t);
+                hist[0][step] = -fs[0];
+                hist[1][step] = fs[1];
+                hist[2][step] = fs[2];
+                for (b, q) in belt.iter_mut().zip(st.q.iter()) {
+                    b[step] = *q;
+                }
+                sh.jumps += 1;
+                // never compare across the jump
+                prev = None;
             }
         }
-        prev = Some(cur);
+        rev_start = (st.q, st.v);
     }
-    let Some(s) = steady_at.filter(|&s| rev >= s + opts.analyse_revolutions) else {
+    if !done {
         return Err(Error::NoConvergence {
             what: "steady state of the rolling simulation".into(),
             iterations: rev,
             residual: last_change,
         });
-    };
+    }
+    let s = rev - opts.analyse_revolutions;
     let a = s * per_rev;
     let b = a + opts.analyse_revolutions * per_rev;
     let window = |v: &Vec<f64>| v[a..b].to_vec();
@@ -501,6 +639,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         history_fz: hist[1].clone(),
         history_fx: hist[0].clone(),
         history_time: hist_t,
+        shooting_jumps: shooting.map_or(0, |sh| sh.jumps),
         iterations_per_step: iterations as f64 / step.max(1) as f64,
         refreshes,
         stepping_seconds: clock.elapsed().as_secs_f64(),

@@ -4,14 +4,16 @@
 //! stepping against the static start, the first-order expansion in tire fields
 //! against fresh setups, and the mean of a run-out trace in both solvers.
 
+use nalgebra::Complex;
 use tirering_core::Tire;
 use tirering_core::contact::{
     ContactOptions, ContactSolution, Control, RollingRadius, Speed, solve_contact,
     solve_contact_nested,
 };
 use tirering_core::linear::{Expansion, LinearModel};
+use tirering_core::machine::{Direction, Machine};
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
-use tirering_core::rolling::{RollingOptions, Start, simulate};
+use tirering_core::rolling::{RollingOptions, Simulation, Start, simulate};
 use tirering_core::setup::Setup;
 
 fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
@@ -143,6 +145,84 @@ fn complex_harmonics(h: &[tirering_core::uniformity::Harmonic]) -> Vec<(f64, f64
         .collect()
 }
 
+/// The steady criterion's scale of a run: the largest harmonic of Fz, Fx and My / R.
+fn harmonic_scale(s: &Simulation, r: f64) -> f64 {
+    [
+        (&s.fz_harmonics.1, 1.0),
+        (&s.fx_harmonics.1, 1.0),
+        (&s.my_harmonics.1, 1.0 / r),
+    ]
+    .iter()
+    .flat_map(|(h, w)| h.iter().map(move |x| x.amplitude * w))
+    .fold(0.0, f64::max)
+}
+
+/// Largest difference of the complex harmonics (and the mean Fz) of Fz, Fx and My / R
+/// of two runs.
+fn harmonic_distance(a: &Simulation, b: &Simulation, r: f64) -> f64 {
+    let mut d = (a.fz_harmonics.0 - b.fz_harmonics.0).abs();
+    for (x, y, w) in [
+        (&a.fz_harmonics.1, &b.fz_harmonics.1, 1.0),
+        (&a.fx_harmonics.1, &b.fx_harmonics.1, 1.0),
+        (&a.my_harmonics.1, &b.my_harmonics.1, 1.0 / r),
+    ] {
+        for ((xa, ya), (xb, yb)) in complex_harmonics(x).into_iter().zip(complex_harmonics(y)) {
+            d = d.max(w * (xa - xb).hypot(ya - yb));
+        }
+    }
+    assert!(d.is_finite());
+    d
+}
+
+/// The periodic start with its shooting correction against the static start's
+/// reference: within 2 x steady_tol x scale of it. The reference is the static start
+/// run to a ten times tighter tolerance, so that its own distance from the steady
+/// state (about steady_tol x scale x the decay per revolution over one minus it)
+/// does not eat the bound. Returns (periodic run, static run at the default
+/// tolerance).
+fn periodic_against_static(
+    setup: &Setup,
+    nu: &NonUniformity,
+    what: &str,
+) -> (Simulation, Simulation) {
+    let run = |start, steady_tol| {
+        let ro = RollingOptions {
+            start,
+            steady_tol,
+            ..RollingOptions::default()
+        };
+        simulate(setup, nu, &ro).unwrap()
+    };
+    let tol = RollingOptions::default().steady_tol;
+    let per = run(Start::Periodic, tol);
+    let stat = run(Start::Static, tol);
+    let reference = run(Start::Static, 0.1 * tol);
+    assert_eq!(stat.shooting_jumps, 0);
+    assert_eq!(reference.shooting_jumps, 0);
+    let r = setup.tire.r;
+    let scale = harmonic_scale(&reference, r);
+    assert!(scale > 1.0, "{what}: a case with forces ({scale} N)");
+    let d = harmonic_distance(&per, &reference, r);
+    eprintln!(
+        "{what}: per {} revs {} jumps, stat {} revs, ref {} revs; per-ref {d:e} stat-ref {:e} per-stat {:e} scale {scale}",
+        per.revolutions,
+        per.shooting_jumps,
+        stat.revolutions,
+        reference.revolutions,
+        harmonic_distance(&stat, &reference, r),
+        harmonic_distance(&per, &stat, r)
+    );
+    assert!(
+        d <= 2.0 * tol * scale,
+        "{what}: periodic start differs by {d} of {scale}"
+    );
+    // the window: the last analysed revolutions, ending the run
+    assert_eq!(per.first_analysed + 2, per.revolutions, "{what}");
+    assert!(per.revolutions >= 3);
+    assert_eq!(per.time.len(), 2 * per.steps_per_rev);
+    (per, stat)
+}
+
 #[test]
 fn periodic_start_reaches_the_same_harmonics_as_the_static_start() {
     let tire = Tire::paper_205_55r16();
@@ -161,47 +241,200 @@ fn periodic_start_reaches_the_same_harmonics_as_the_static_start() {
                 }),
                 ..NonUniformity::uniform()
             };
-            let run = |start| {
-                let ro = RollingOptions {
-                    start,
-                    ..RollingOptions::default()
-                };
-                simulate(&setup, &nu, &ro).unwrap()
-            };
-            let stat = run(Start::Static);
-            let per = run(Start::Periodic);
-            assert!(per.revolutions <= stat.revolutions, "{kmh} km/h");
-            // the steady criterion's scale: the largest harmonic of Fz, Fx and My / R;
-            // each run is within about steady_tol x scale of the steady state
-            let tol = RollingOptions::default().steady_tol;
-            let scale = [
-                (&stat.fz_harmonics.1, 1.0),
-                (&stat.fx_harmonics.1, 1.0),
-                (&stat.my_harmonics.1, 1.0 / tire.r),
-            ]
-            .iter()
-            .flat_map(|(h, w)| h.iter().map(move |x| x.amplitude * w))
-            .fold(0.0, f64::max);
-            for (a, b) in [
-                (&stat.fz_harmonics.1, &per.fz_harmonics.1),
-                (&stat.fx_harmonics.1, &per.fx_harmonics.1),
-            ] {
-                for ((xa, ya), (xb, yb)) in
-                    complex_harmonics(a).into_iter().zip(complex_harmonics(b))
-                {
-                    let d = (xa - xb).hypot(ya - yb);
-                    assert!(
-                        d <= 2.0 * tol * scale,
-                        "{kmh} km/h, {amplitude} m: harmonic differs by {d} of {scale}"
-                    );
-                }
+            let what = format!("{kmh} km/h, {amplitude} m");
+            let (per, stat) = periodic_against_static(&setup, &nu, &what);
+            assert!(per.revolutions <= stat.revolutions, "{what}");
+            if kmh == 120.0 && amplitude < 0.5e-3 {
+                assert!(
+                    per.revolutions <= 4,
+                    "{what}: {} revolutions",
+                    per.revolutions
+                );
             }
-            let d_mean = (stat.fz_harmonics.0 - per.fz_harmonics.0).abs();
-            assert!(d_mean <= 2.0 * tol * scale, "mean Fz differs by {d_mean}");
+            if kmh == 200.0 {
+                // the belt's transient decays slowly at high speed: the shooting
+                // correction removes it
+                assert!(per.shooting_jumps >= 1, "{what}");
+                assert!(
+                    2 * per.revolutions <= stat.revolutions,
+                    "{what}: {} vs {} revolutions",
+                    per.revolutions,
+                    stat.revolutions
+                );
+            }
             if amplitude > 0.5e-3 {
-                assert!(stat.fz_harmonics.1[1].amplitude > 1e-3 * stat.fz_harmonics.1[0].amplitude);
+                assert!(per.fz_harmonics.1[1].amplitude > 1e-3 * per.fz_harmonics.1[0].amplitude);
             }
         }
+    }
+}
+
+#[test]
+fn periodic_start_on_a_drum_in_reverse_and_with_stiffness_variation() {
+    let tire = Tire::paper_205_55r16();
+    let drum = ContactOptions {
+        machine: Machine {
+            drum_radius: Some(0.4267),
+            direction: Direction::Reverse,
+        },
+        ..ContactOptions::default()
+    };
+    // (A long static-start run of 0.5 mm + 0.1 mm order-2 rim run-out at 160 km/h
+    // moves to a second near-steady state, 3e-4 of the harmonics away, after about 35
+    // revolutions: the bistable trailing-edge node of the band solver; the cases here
+    // stay on one.)
+    for (kmh, nu) in [
+        (
+            160.0,
+            NonUniformity {
+                runout: Fourier::harmonic(1, 0.3e-3, 0.7),
+                unbalance: Some(Unbalance {
+                    mass: 0.02,
+                    angle: 1.0,
+                    radius: None,
+                }),
+                ..NonUniformity::uniform()
+            },
+        ),
+        (
+            120.0,
+            NonUniformity {
+                runout: Fourier::harmonic(1, 0.5e-3, 0.7),
+                rim_runout: Fourier::harmonic(2, 0.1e-3, -0.3),
+                mounting_angle: 0.4,
+                unbalance: Some(Unbalance {
+                    mass: 0.02,
+                    angle: 1.0,
+                    radius: None,
+                }),
+                ..NonUniformity::uniform()
+            },
+        ),
+    ] {
+        let setup = Setup::new(&tire, 4000.0, kmh / 3.6, &drum).unwrap();
+        assert!(setup.omega < 0.0);
+        let what = format!("drum, reverse, {kmh} km/h");
+        let (per, stat) = periodic_against_static(&setup, &nu, &what);
+        assert!(2 * per.revolutions <= stat.revolutions, "{what}");
+        assert!(per.shooting_jumps >= 1, "{what}");
+    }
+
+    let flat = Setup::new(&tire, 4000.0, 150.0 / 3.6, &ContactOptions::default()).unwrap();
+    let mut stiffness = Fourier::harmonic(1, 0.03, 0.2);
+    stiffness.cos.extend([0.0; 2]);
+    stiffness.sin.extend([0.0; 2]);
+    stiffness.cos[3] = 0.01;
+    let nu = NonUniformity {
+        stiffness,
+        ..NonUniformity::uniform()
+    };
+    let (per, stat) = periodic_against_static(&flat, &nu, "stiffness variation, 150 km/h");
+    assert!(per.revolutions <= stat.revolutions);
+}
+
+#[test]
+fn one_shooting_jump_lands_a_linear_belt_on_its_periodic_orbit() {
+    // contact=false: the belt on its rim springs under the unbalance alone is linear,
+    // M q'' + C q' + K q = F, so one Newton step on the periodic orbit is exact (to
+    // roundoff) for the Newmark map, and the orbit is the forced response
+    // q = Re[X e^{i psi}], X = (K - w^2 M + i w C)^-1 F, up to the scheme's O(dt^2)
+    let tire = Tire::paper_205_55r16();
+    for (kmh, machine) in [
+        (120.0, Machine::FLAT),
+        (
+            200.0,
+            Machine {
+                drum_radius: Some(0.4267),
+                direction: Direction::Reverse,
+            },
+        ),
+    ] {
+        let opts = ContactOptions {
+            machine,
+            ..ContactOptions::default()
+        };
+        let setup = Setup::new(&tire, 4000.0, kmh / 3.6, &opts).unwrap();
+        let (mass, angle) = (0.03, 0.8);
+        let nu = NonUniformity {
+            unbalance: Some(Unbalance {
+                mass,
+                angle,
+                radius: None,
+            }),
+            ..NonUniformity::uniform()
+        };
+        let ro = RollingOptions {
+            with_contact: false,
+            ..RollingOptions::default()
+        };
+        let s = simulate(&setup, &nu, &ro).unwrap();
+        assert_eq!(s.shooting_jumps, 1, "{kmh} km/h");
+        // the jump at the end of revolution 1; the next ones compared and analysed
+        assert_eq!(s.revolutions, 4);
+        let n = s.steps_per_rev;
+        // closed form, from the tire's fields alone
+        let w = setup.omega.abs();
+        let sigma = setup.omega.signum();
+        let m = [tire.m_b + mass, tire.m_b + mass];
+        let k = [tire.k_bx, tire.k_bz];
+        let c = [
+            2.0 * tire.zeta_bx * (tire.k_bx * tire.m_b).sqrt(),
+            2.0 * tire.zeta_bz * (tire.k_bz * tire.m_b).sqrt(),
+        ];
+        let e = Complex::from_polar(mass * setup.effective_radius * w * w, sigma * angle);
+        let f = [Complex::new(0.0, -sigma) * e, -e];
+        let x: Vec<Complex<f64>> = (0..2)
+            .map(|i| f[i] / Complex::new(k[i] - w * w * m[i], w * c[i]))
+            .collect();
+        let size = x[0].norm().max(x[1].norm());
+        // every sample after the jump (revolutions 2..4) on the forced response
+        let (mut err, mut rev_to_rev) = (0.0_f64, 0.0_f64);
+        for j in n..=4 * n {
+            let psi = w * s.history_time[j];
+            let z = (x[1] * Complex::from_polar(1.0, psi)).re;
+            let fz = (Complex::new(k[1], w * c[1]) * x[1] * Complex::from_polar(1.0, psi)).re;
+            let fx = -(Complex::new(k[0], w * c[0]) * x[0] * Complex::from_polar(1.0, psi)).re;
+            err = err.max(
+                (s.history_fz[j] - fz)
+                    .abs()
+                    .max((s.history_fx[j] - fx).abs()),
+            );
+            if j >= 3 * n {
+                rev_to_rev = rev_to_rev.max(
+                    (s.history_fz[j] - s.history_fz[j - n])
+                        .abs()
+                        .max((s.history_fx[j] - s.history_fx[j - n]).abs()),
+                );
+            }
+            if j >= 2 * n && j < 4 * n {
+                let zb = s.z_b[j - 2 * n];
+                assert!((zb - z).abs() < 1e-4 * size, "{kmh}: z_b {zb} vs {z}");
+            }
+        }
+        let f_size = k[0] * x[0].norm() + k[1] * x[1].norm();
+        assert!(err < 1e-4 * f_size, "{kmh} km/h: {err} of {f_size}");
+        assert!(
+            rev_to_rev < 1e-9 * f_size,
+            "{kmh} km/h: {rev_to_rev} of {f_size}"
+        );
+        assert!(s.theta_b.iter().all(|t| *t == 0.0));
+
+        // the static start (no shooting) of the same linear belt needs many revolutions
+        let plain = simulate(
+            &setup,
+            &nu,
+            &RollingOptions {
+                start: Start::Static,
+                ..ro
+            },
+        )
+        .unwrap();
+        assert_eq!(plain.shooting_jumps, 0);
+        assert!(
+            plain.revolutions > s.revolutions + 2,
+            "{}",
+            plain.revolutions
+        );
     }
 }
 

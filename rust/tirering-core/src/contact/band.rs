@@ -114,6 +114,13 @@ impl BandSolver {
         Ok(b)
     }
 
+    /// Forget the solutions the predictor extrapolates (after a jump of the belt
+    /// state, which they know nothing of); the next step starts from the current
+    /// iterate.
+    pub fn forget_history(&mut self) {
+        self.history.clear();
+    }
+
     /// The current iterate as a full contact state: `U = T Q` at every node for the
     /// band's nodal forces, and the band's active set (a check against
     /// [`ContactProblem::solve`] from the same state).
