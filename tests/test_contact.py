@@ -34,7 +34,12 @@ def test_solution_satisfies_spec_equations_independently(tire, nominal):
     _, t = tr.flexibility_matrix(tire, 0.0)
     u_again = (t @ q.ravel()).reshape(-1, 3)
     assert np.max(np.abs(u_again - u)) < 1e-9 * np.max(np.abs(u))
-    np.testing.assert_allclose(c.f_n[active], f[active, 0], rtol=1e-12)
+    # u_s is a difference of terms of the size of the free radius (R_l cos eta, R + u_b):
+    # a few units in their last place (both sides round sin/cos of eta differently) are
+    # the floor of F_n = k'_E ds (u_s - h0), far below it at an edge node (|F_n| ~ 2 N
+    # for a gap h0 - u_s of 3e-5 m, where 1e-12 of F_n is half a unit of R)
+    floor = 8 * np.finfo(float).eps * tire.free_radius * tire.k_tread_n * c.ds
+    np.testing.assert_allclose(c.f_n[active], f[active, 0], rtol=1e-12, atol=floor)
     eta = c.phi + c.beta
     fz = np.sum((-f[:, 0] * np.cos(eta) + f[:, 1] * np.sin(eta))[active])
     assert fz == pytest.approx(c.fz, rel=1e-12)

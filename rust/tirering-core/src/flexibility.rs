@@ -134,6 +134,106 @@ fn block_from_factors(f: &ModalFactors, radius: f64, delta: f64) -> Matrix3<f64>
     block_from_sums(nnc, ns, nps, c, pc, ppc, radius)
 }
 
+/// Lanes of the modal sums: the modes in groups of four, each sum accumulated on four
+/// fused multiply-add chains (`f64::mul_add`, exactly rounded on every target, so the
+/// AVX2 + FMA build and the portable one give the same bits).
+const MODE_LANES: usize = 4;
+
+/// The six modal sums of every block `T(d dphi)`, d = -(len-1)..=len-1, in the order of
+/// [`block_from_sums`], indexed `len - 1 + d`.
+///
+/// With `a cos(chi -+ n delta) = ca cos(n delta) +- sa sin(n delta)` and
+/// `a sin(chi -+ n delta) = sa cos(n delta) -+ ca sin(n delta)` (`ca = a cos chi`,
+/// `sa = a sin chi`), each sum at `+-delta` is `C . w_c +- S . w_s`, where `C`, `S` are
+/// `cos(n delta)`, `sin(n delta)` over the modes and `w_c`, `w_s` fixed weights per
+/// mode: twelve dot products per distance instead of a pass over all the sums per mode
+/// and distance. `cos(n d dphi)`, `sin(n d dphi)` come from the angle-addition
+/// recurrence in d, lane-wise over the modes, re-seeded exactly every `RESEED` steps
+/// (the rounding it accumulates stays ~1e-15). Checks for a stop request
+/// ([`crate::interrupt`]) every 256 distances.
+fn modal_sums(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+            return unsafe { modal_sums_avx2(f, grid) };
+        }
+    }
+    modal_sums_generic(f, grid)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn modal_sums_avx2(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>> {
+    modal_sums_generic(f, grid)
+}
+
+#[inline(always)]
+fn modal_sums_generic(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>> {
+    const RESEED: usize = 16;
+    let len = grid.len;
+    let groups = f.n.len().div_ceil(MODE_LANES);
+    let padded = groups * MODE_LANES;
+    // weights per group of modes: [group][sum k][lane], cosine then sine parts; the
+    // padding modes carry zero weight
+    let mut wc = vec![[[0.0_f64; MODE_LANES]; 6]; groups];
+    let mut ws = vec![[[0.0_f64; MODE_LANES]; 6]; groups];
+    let mut step = vec![(0.0_f64, 1.0_f64); padded];
+    for (i, (&n, st)) in f.n.iter().zip(step.iter_mut()).enumerate() {
+        let (g, l) = (i / MODE_LANES, i % MODE_LANES);
+        let p = 1.0 - n * n;
+        let (sx, cx) = f.chi[i].sin_cos();
+        let (ca, sa) = (f.amp[i] * cx, f.amp[i] * sx);
+        // sums of a cos(psi): n^2, 1, p, p^2; sums of a sin(psi): n, n p
+        for (k, x) in [(0, n * n), (3, 1.0), (4, p), (5, p * p)] {
+            wc[g][k][l] = x * ca;
+            ws[g][k][l] = x * sa;
+        }
+        for (k, x) in [(1, n), (2, n * p)] {
+            wc[g][k][l] = x * sa;
+            ws[g][k][l] = -x * ca;
+        }
+        *st = (n * grid.dphi).sin_cos();
+    }
+    let mut sin_n = vec![0.0_f64; padded];
+    let mut cos_n = vec![1.0_f64; padded];
+    let mut sums = vec![[0.0_f64; 6]; 2 * len - 1];
+    for d in 0..len {
+        if d % 256 == 0 {
+            crate::interrupt::check()?;
+        }
+        if d % RESEED == 0 && d > 0 {
+            for ((&n, sn), cn) in f.n.iter().zip(sin_n.iter_mut()).zip(cos_n.iter_mut()) {
+                (*sn, *cn) = (n * d as f64 * grid.dphi).sin_cos();
+            }
+        }
+        let mut acc_c = [[0.0_f64; MODE_LANES]; 6];
+        let mut acc_s = [[0.0_f64; MODE_LANES]; 6];
+        for g in 0..groups {
+            let c = &cos_n[g * MODE_LANES..(g + 1) * MODE_LANES];
+            let s = &sin_n[g * MODE_LANES..(g + 1) * MODE_LANES];
+            for k in 0..6 {
+                for l in 0..MODE_LANES {
+                    acc_c[k][l] = c[l].mul_add(wc[g][k][l], acc_c[k][l]);
+                    acc_s[k][l] = s[l].mul_add(ws[g][k][l], acc_s[k][l]);
+                }
+            }
+        }
+        let total = |a: &[f64; MODE_LANES]| (a[0] + a[1]) + (a[2] + a[3]);
+        for k in 0..6 {
+            let (c, s) = (total(&acc_c[k]), total(&acc_s[k]));
+            sums[len - 1 + d][k] = c + s;
+            if d > 0 {
+                sums[len - 1 - d][k] = c - s;
+            }
+        }
+        for ((&(s1, c1), sn), cn) in step.iter().zip(sin_n.iter_mut()).zip(cos_n.iter_mut()) {
+            (*sn, *cn) = (*sn * c1 + *cn * s1, *cn * c1 - *sn * s1);
+        }
+    }
+    Ok(sums)
+}
+
 /// The block from its modal sums: `sum A n^2 cos`, `sum A n sin`, `sum A n (1-n^2) sin`,
 /// `sum A cos`, `sum A (1-n^2) cos`, `sum A (1-n^2)^2 cos` of `psi = chi_n - n delta`.
 fn block_from_sums(
@@ -198,47 +298,7 @@ impl Kernel {
     ) -> Result<Kernel> {
         let f = modal_factors(tire, omega, n_min, n_max)?;
         let len = grid.len;
-        // Per mode, cos(n delta) and sin(n delta) at delta = d dphi, d = 0..len, by the
-        // angle-addition recurrence (re-seeded exactly every RESEED steps, so the
-        // rounding it accumulates stays ~1e-15), and both blocks +-delta from them:
-        // cos(chi - n delta) = cos chi cos n delta + sin chi sin n delta, etc. The sums
-        // over n run in the same order as `block_from_factors`.
-        const RESEED: usize = 16;
-        let mut sums = vec![[0.0_f64; 6]; 2 * len - 1];
-        for i in 0..f.n.len() {
-            if i % 16 == 0 {
-                crate::interrupt::check()?;
-            }
-            let n = f.n[i];
-            let a = f.amp[i];
-            let p = 1.0 - n * n;
-            let (sx, cx) = f.chi[i].sin_cos();
-            let (sa, ca) = (a * sx, a * cx);
-            let (s1, c1) = (n * grid.dphi).sin_cos();
-            let (mut sn, mut cn) = (0.0_f64, 1.0_f64);
-            for d in 0..len {
-                if d % RESEED == 0 && d > 0 {
-                    (sn, cn) = (n * d as f64 * grid.dphi).sin_cos();
-                }
-                // a cos(chi -+ n delta), a sin(chi -+ n delta) for delta = +-d dphi
-                let plus = (ca * cn + sa * sn, sa * cn - ca * sn);
-                let minus = (ca * cn - sa * sn, sa * cn + ca * sn);
-                let mut add = |k: usize, (ac, as_): (f64, f64)| {
-                    let acc = &mut sums[k];
-                    acc[0] += n * n * ac;
-                    acc[1] += n * as_;
-                    acc[2] += n * p * as_;
-                    acc[3] += ac;
-                    acc[4] += p * ac;
-                    acc[5] += p * p * ac;
-                };
-                add(len - 1 + d, plus);
-                if d > 0 {
-                    add(len - 1 - d, minus);
-                }
-                (sn, cn) = (sn * c1 + cn * s1, cn * c1 - sn * s1);
-            }
-        }
+        let sums = modal_sums(&f, grid)?;
         let blocks = sums
             .iter()
             .map(|&[nnc, ns, nps, c, pc, ppc]| block_from_sums(nnc, ns, nps, c, pc, ppc, tire.r))
@@ -355,6 +415,21 @@ mod tests {
             assert!(
                 worst < 1e-13 * scale,
                 "omega {omega}: {worst:e} of {scale:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn modal_sums_dispatch_paths_agree_bit_for_bit() {
+        // the AVX2 + FMA build and the portable one, a mode count that is not a
+        // multiple of the lanes and a grid longer than the re-seed interval
+        let t = Tire::paper_205_55r16();
+        let g = Grid::window(0.4, 0.0017, t.r).unwrap();
+        for (omega, n_min, n_max) in [(0.0, 0, 100), (-61.0, 2, 141)] {
+            let f = modal_factors(&t, omega, n_min, n_max).unwrap();
+            assert_eq!(
+                modal_sums(&f, &g).unwrap(),
+                modal_sums_generic(&f, &g).unwrap()
             );
         }
     }

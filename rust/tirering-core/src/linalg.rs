@@ -11,6 +11,17 @@
 //! exactly rounded on every target; the LU uses no fused operations at all), so
 //! results are bit-identical on every x86-64 CPU.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// LU factorisations since the process started (every [`Lu`] built, all threads): the
+/// benchmarks' count of factorisations per call.
+static FACTORISATIONS: AtomicUsize = AtomicUsize::new(0);
+
+/// The number of [`Lu`] factorisations since the process started (all threads).
+pub fn factorisations() -> usize {
+    FACTORISATIONS.load(Ordering::Relaxed)
+}
+
 /// A row-major matrix stored in f32.
 #[derive(Debug, Clone, Default)]
 pub struct MatF32 {
@@ -181,6 +192,7 @@ impl Lu {
     }
 
     fn of_rows(n: usize, mut lu: Vec<f64>) -> Lu {
+        FACTORISATIONS.fetch_add(1, Ordering::Relaxed);
         let mut piv = vec![0; n];
         let singular = factorise(n, &mut lu, &mut piv);
         Lu {

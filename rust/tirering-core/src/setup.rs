@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::contact::bordered::{Free, speed_fixed_point};
+use crate::contact::bordered::{Free, coarse_start, speed_fixed_point};
 use crate::contact::driver::solution_of;
 use crate::contact::{
     ContactOptions, ContactProblem, ContactSolution, ContactState, Control, Method, Prepared, Road,
@@ -97,6 +97,12 @@ impl Setup {
             belt: Some((tire.k_bx, tire.k_bt)),
         };
         let mut state = ContactState::undeformed(prepared.grid.len);
+        if let Some((start_road, start_state, start_omega)) =
+            coarse_start(&prepared, tire, Some(speed), opts, &road, free)?
+        {
+            (road, state) = (start_road, start_state);
+            prepared.set_speed(tire, start_omega, 2, opts.n_max)?;
+        }
         // On a drum the slip s = shift.x + shift.arc splits into the drum's
         // translation -x_b and the arc shift -R theta_b: keep s, set x_b from each
         // solve's F_x (a fixed point contracting by ~(a/R_d)^2).

@@ -30,6 +30,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::error::Result;
+use crate::flexibility::{Grid, Kernel};
 use crate::linalg::Lu;
 use crate::machine::Direction;
 use crate::params::Tire;
@@ -37,7 +38,7 @@ use crate::params::Tire;
 use super::ContactOptions;
 use super::driver::{ContactSolution, Control, Prepared, RollingRadius, solution_of};
 use super::newton::{ActiveSetGuard, ContactProblem, ContactState, max_change};
-use super::tread::{NodeForces, Road, TreadSpring, node_forces};
+use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces};
 
 /// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`e` the relative
 /// change of the node's normal tread stiffness).
@@ -632,6 +633,14 @@ pub(super) fn solve_contact_bordered(
         belt: None,
     };
     let mut state = ContactState::undeformed(prepared.grid.len);
+    if let Some((start_road, start_state, start_omega)) =
+        coarse_start(&prepared, tire, v_lin, opts, &road, free)?
+    {
+        (road, state) = (start_road, start_state);
+        if v_lin.is_some() {
+            prepared.set_speed(tire, start_omega, 0, opts.n_max)?;
+        }
+    }
     let Some(v) = v_lin else {
         // the spin is given: one bordered solve
         let problem = prepared.problem(tire.r);
@@ -693,6 +702,8 @@ pub(crate) fn speed_fixed_point(
     let mut omega = prepared.kernel.omega.abs();
     let mut total = 0;
     let mut cache = None;
+    // the previous spin and its fixed-point residual V / R_e - omega, for the secant
+    let mut previous: Option<(f64, f64)> = None;
     for _ in 0..=rounds {
         let problem = prepared.problem(tire.r);
         let Ok(report) =
@@ -705,10 +716,19 @@ pub(crate) fn speed_fixed_point(
             continue;
         }
         let new_omega = speed / road.effective_radius;
-        if (new_omega - omega).abs() <= 1e-12 * omega {
+        let residual = new_omega - omega;
+        if residual.abs() <= 1e-12 * omega {
             return Ok(Some((total, report.iterations)));
         }
-        omega = new_omega;
+        // a secant on the residual once two spins are known (R_e depends on omega
+        // only weakly and smoothly: superlinear instead of the plain iteration's
+        // linear convergence); the plain step where the secant is not usable
+        let secant = previous
+            .filter(|&(w0, r0)| r0 != residual && w0 != omega)
+            .map(|(w0, r0)| omega - residual * (omega - w0) / (residual - r0))
+            .filter(|w| w.is_finite() && *w > 0.0 && (w - new_omega).abs() <= residual.abs());
+        previous = Some((omega, residual));
+        omega = secant.unwrap_or(new_omega);
         prepared.set_speed(tire, omega, n_min, opts.n_max)?;
     }
     Ok(None)
@@ -729,4 +749,141 @@ fn finish(
         return None;
     }
     Some(solution_of(problem, road, state, omega, tire, total, last))
+}
+
+/// Arc length between nodes (m) that the coarse start aims at: about a sixth of a
+/// small car tire's contact length, so that even a light load puts several nodes in
+/// contact.
+const COARSE_SPACING: f64 = 8e-3;
+
+/// Largest coarsening of one level of the coarse start (a finer grid is started from
+/// a start that is itself started coarser).
+const COARSENING: usize = 4;
+
+/// A start for the bordered solve on `prepared` (the road guess `road`, the globals
+/// `free`) from the same problem solved on a grid about [`COARSENING`] times coarser —
+/// itself started the same way — with the speed fixed point run there when the travel
+/// speed `speed` is given (m/s). The coarse solution's nodal forces carry over as a
+/// force density, `U = T Q` on the fine grid, so the fine solve starts next to its
+/// active set: from the undeformed ring every node the road reaches is active at
+/// first (about twice the final contact), and the first factorisations, by far the
+/// largest, are spent shrinking it.
+///
+/// Returns the road (distance, R_e, tip shift), the state and the spin magnitude
+/// (rad/s) of the coarse solution; `None` when the grid is already coarse or the
+/// coarse solve does not converge cleanly (the fine solve then starts from the
+/// undeformed ring).
+pub(crate) fn coarse_start(
+    prepared: &Prepared,
+    tire: &Tire,
+    speed: Option<f64>,
+    opts: &ContactOptions,
+    road: &Road,
+    free: Free,
+) -> Result<Option<(Road, ContactState, f64)>> {
+    let fine = &prepared.grid;
+    let intervals = fine.len - 1;
+    let factor = ((COARSE_SPACING / (tire.r * fine.dphi)) as usize).min(COARSENING);
+    let coarse_intervals = intervals.div_ceil(factor.max(1));
+    if factor < 2 || coarse_intervals < 8 {
+        return Ok(None);
+    }
+    let grid = Grid {
+        phi0: fine.phi0,
+        dphi: fine.dphi * intervals as f64 / coarse_intervals as f64,
+        len: coarse_intervals + 1,
+    };
+    // the tread of the nearest fine node, its springs for the coarse spacing
+    let scale = grid.dphi / fine.dphi;
+    let nearest: Vec<usize> = (0..grid.len)
+        .map(|i| (((grid.phi(i) - fine.phi0) / fine.dphi).round() as usize).min(intervals))
+        .collect();
+    let tread = Tread {
+        h_local: nearest.iter().map(|&j| prepared.tread.h_local[j]).collect(),
+        k_n: nearest
+            .iter()
+            .map(|&j| prepared.tread.k_n[j] * scale)
+            .collect(),
+        k_t: nearest
+            .iter()
+            .map(|&j| prepared.tread.k_t[j] * scale)
+            .collect(),
+        moment: prepared.tread.moment,
+    };
+    let (n_min, n_max) = (prepared.kernel.n_min, prepared.kernel.n_max);
+    let kernel = Kernel::build(tire, prepared.kernel.omega, &grid, n_min, n_max)?;
+    let mut coarse = Prepared {
+        grid,
+        kernel,
+        tread,
+        machine: prepared.machine,
+    };
+    let (mut start, mut state) = match coarse_start(&coarse, tire, speed, opts, road, free)? {
+        Some((start, state, omega)) => {
+            if speed.is_some() {
+                coarse.set_speed(tire, omega, n_min, n_max)?;
+            }
+            (start, state)
+        }
+        None => (*road, ContactState::undeformed(coarse.grid.len)),
+    };
+    let solved = match speed {
+        Some(v) => speed_fixed_point(
+            &mut coarse,
+            tire,
+            v,
+            n_min,
+            opts,
+            &mut start,
+            &mut state,
+            free,
+            30,
+            |_, _, _| false,
+        )?
+        .is_some(),
+        None => coarse
+            .problem(tire.r)
+            .solve_bordered(
+                &mut start,
+                &mut state,
+                free,
+                opts.tol,
+                opts.max_iterations,
+                &mut None,
+            )
+            .is_ok(),
+    };
+    let problem = coarse.problem(tire.r);
+    if !solved || !problem.is_clean(&start, &state) {
+        return Ok(None);
+    }
+    // nodal forces as a density per radian, linear between the coarse nodes
+    let density: Vec<Vector3<f64>> = (0..coarse.grid.len)
+        .map(|i| {
+            if state.active[i] {
+                problem.forces(&start, i, &state.u[i]).q / coarse.grid.dphi
+            } else {
+                Vector3::zeros()
+            }
+        })
+        .collect();
+    let (mut nodes, mut q) = (Vec::new(), Vec::new());
+    for j in 0..fine.len {
+        let at = (fine.phi(j) - coarse.grid.phi0) / coarse.grid.dphi;
+        let i = (at.floor() as usize).min(coarse.grid.len - 2);
+        let t = at - i as f64;
+        let value = (density[i] * (1.0 - t) + density[i + 1] * t) * fine.dphi;
+        if value != Vector3::zeros() {
+            nodes.push(j);
+            q.push(value);
+        }
+    }
+    let fine_problem = prepared.problem(tire.r);
+    let u = fine_problem.displacements(&nodes, &q);
+    let active = fine_problem.active_set(&start, &u);
+    Ok(Some((
+        start,
+        ContactState { u, active },
+        coarse.kernel.omega.abs(),
+    )))
 }
