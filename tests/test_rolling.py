@@ -1,6 +1,7 @@
 """Rolling non-uniform tire (SPEC §5–7): closed forms, quasi-static limit, refinement,
 symmetry between equivalent inputs, and bad input."""
 
+import itertools
 import math
 
 import numpy as np
@@ -247,3 +248,83 @@ def test_sampled_runout_time_ordered_and_csv(tmp_path):
     bad.write_text("angle_deg,runout_m\n0,0\n10,0\n50,0\n")
     with pytest.raises(tr.ParameterError):
         tr.Runout.from_csv(bad)
+
+
+def _rev_harmonics(signal, n, revs):
+    """Complex harmonics 1..10 of whole revolutions `revs` (1-based) of a history."""
+    s = np.asarray(signal)
+    return [np.fft.rfft(s[(r - 1) * n : r * n])[1:11] * 2 / n for r in revs]
+
+
+@pytest.mark.parametrize("speed", [20.0, 120.0, 200.0])
+def test_every_analysed_revolution_agrees_with_the_one_before_it(tire, speed):
+    # the window is the last `revolutions` revolutions, and the steady criterion holds
+    # for each of them against its predecessor, recomputed here from the history
+    kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(1e-3, 1.5)}
+    r = tr.simulate(tire, speed, revolutions=3, **kw)
+    n = r.steps_per_rev
+    assert r.first_analysed == r.revolutions - 3
+    assert len(r.time) == 3 * n and r.time[0] == pytest.approx(r.first_analysed * n * r.dt)
+    assert np.array_equal(r.fz, np.asarray(r.history_fz)[r.first_analysed * n : r.revolutions * n])
+    scale = max(
+        r.harmonics("fz").amplitude.max(),
+        r.harmonics("fx").amplitude.max(),
+        r.harmonics("my").amplitude.max() / tire.R,
+    )
+    # the criterion's scale is each revolution's own largest harmonic; the window's
+    # differs from it by ~steady_tol of itself
+    allowed = 1e-4 * scale * 1.001 + 1e-8 * 4000.0
+    revs = range(r.first_analysed, r.revolutions + 1)
+    for h in (r.history_fz, r.history_fx):
+        per_rev = _rev_harmonics(h, n, revs)
+        for a, b in itertools.pairwise(per_rev):
+            assert np.abs(b - a).max() <= allowed
+    # fewer revolutions than the static start, which needs no shooting
+    static = tr.simulate(tire, speed, revolutions=3, start="static", **kw)
+    assert static.shooting_jumps == 0
+    assert r.revolutions <= static.revolutions
+    if speed >= 120:
+        assert r.shooting_jumps >= 1 and 2 * r.revolutions <= static.revolutions
+        assert r.revolutions <= 6
+
+
+def test_the_shooting_jump_is_exact_for_the_linear_belt(tire):
+    # contact=False: M q'' + C q' + K q = F(t) is linear, so one Newton step on the
+    # periodic orbit lands on it: the revolutions after the jump repeat to roundoff and
+    # follow the closed-form forced response of each DOF, z = Re[X e^{i psi}]
+    m_a, angle = 0.02, 0.6
+    r = tr.simulate(tire, 150.0, unbalance=tr.Unbalance(m_a, angle), contact=False)
+    assert r.shooting_jumps == 1
+    assert r.revolutions == 4  # jump after revolution 1; 3 vs 2 and 4 vs 3 compared
+    n, w = r.steps_per_rev, r.omega
+    fz = np.asarray(r.history_fz)
+    force = m_a * r.effective_radius * w**2
+    assert np.abs(fz[2 * n : 3 * n] - fz[3 * n : 4 * n]).max() < 1e-9 * force
+    assert np.abs(fz[n : 2 * n] - fz[2 * n : 3 * n]).max() < 1e-9 * force
+    m, k = tire.m_b + m_a, tire.k_bz
+    c = 2 * tire.zeta_bz * math.sqrt(tire.k_bz * tire.m_b)
+    # the unbalance pulls down at psi = 0 (theta_a at the contact centre when psi = angle)
+    x = -force * np.exp(1j * angle) / complex(k - m * w**2, c * w)
+    psi = w * np.asarray(r.history_time)[n:]
+    closed = np.real(complex(k, c * w) * x * np.exp(1j * psi))
+    assert np.abs(fz[n:] - closed).max() < 1e-4 * force
+    # the static start of the same belt: no jump, its transient left to decay
+    plain = tr.simulate(
+        tire, 150.0, unbalance=tr.Unbalance(m_a, angle), contact=False, start="static"
+    )
+    assert plain.shooting_jumps == 0 and plain.revolutions > r.revolutions + 2
+
+
+def test_max_revolutions_three(tire):
+    kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(Y)}
+    # at low speed the periodic start is steady at once: 3 revolutions, no jump
+    slow = tr.simulate(tire, 20.0, max_revolutions=3, **kw)
+    assert slow.revolutions == 3 and slow.shooting_jumps == 0 and slow.first_analysed == 1
+    # at 120 km/h the jump needs 4 (none is tried when the window would not fit after
+    # it), and 3 revolutions without it do not agree: the error says so
+    with pytest.raises(tr.ConvergenceError) as e:
+        tr.simulate(tire, 120.0, max_revolutions=3, **kw)
+    assert e.value.iterations == 3
+    assert math.isfinite(e.value.residual) and e.value.residual > 0
+    one = tr.simulate(tire, 120.0, max_revolutions=3, revolutions=1, **kw)
+    assert one.revolutions == 3 and one.shooting_jumps == 1 and one.first_analysed == 2

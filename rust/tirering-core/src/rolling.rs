@@ -58,10 +58,10 @@ pub enum Start {
     /// That remainder is then removed by shooting: after a revolution from `x0 = (q, v)`
     /// to `x1`, while no revolution agrees with its predecessor yet, the run jumps at the
     /// revolution boundary to `x0 + (I - Phi)^-1 (x1 - x0)` (`Phi` the one-revolution
-    /// transition of the free linearised belt), if the transient this removes peaks
-    /// above a quarter of the steady allowance in the spindle forces and below the one
-    /// the previous jump removed, and the analysed window still fits in
-    /// `max_revolutions` (docs/model.md, steady state).
+    /// transition of the free linearised belt) when, linearised, the next revolution
+    /// would otherwise disagree with this one, the transient the jump removes is not
+    /// negligible and smaller than the one the previous jump removed, and the analysed
+    /// window still fits in `max_revolutions` (docs/model.md, steady state).
     Periodic,
 }
 
@@ -215,8 +215,8 @@ struct Shooting<'a> {
     /// `(I - Phi)`, LU-factorised; `None` if singular (an undamped belt turning at
     /// one of its own frequencies: no correction then).
     lu: Option<nalgebra::LU<f64, nalgebra::U6, nalgebra::U6>>,
-    /// Weighted spindle-force peak of the transient the last jump removed.
-    last_peak: f64,
+    /// Size (largest weighted harmonic) of the transient the last jump removed.
+    last_removed: f64,
     /// Jumps made.
     jumps: usize,
 }
@@ -229,35 +229,68 @@ impl<'a> Shooting<'a> {
             nm,
             per_rev,
             lu,
-            last_peak: f64::INFINITY,
+            last_removed: f64::INFINITY,
             jumps: 0,
         }
     }
 
-    /// Peak over one revolution of the spindle force (Fx, Fz, My / R) of the free
-    /// linearised belt started from the state `(dq, dv)`.
-    fn transient_peak(&self, dq: Vector3<f64>, dv: Vector3<f64>, radius: f64) -> f64 {
+    /// Spindle Fx, Fz, My over one revolution (the `per_rev` samples of a history
+    /// revolution, the start state first) of the free linearised belt started from
+    /// the state `(dq, dv)`.
+    fn transient(&self, dq: Vector3<f64>, dv: Vector3<f64>) -> [Vec<f64>; 3] {
         let ring = self.nm.ring();
-        let w = Vector3::new(1.0, 1.0, 1.0 / radius);
+        let mut out = [
+            Vec::with_capacity(self.per_rev),
+            Vec::with_capacity(self.per_rev),
+            Vec::with_capacity(self.per_rev),
+        ];
         let mut s = self.nm.free_state(dq, dv);
-        let mut peak = ring.rim_force(&s.q, &s.v).component_mul(&w).amax();
-        for _ in 0..self.per_rev {
-            s = self.nm.free_step(&s);
-            peak = peak.max(ring.rim_force(&s.q, &s.v).component_mul(&w).amax());
+        for j in 0..self.per_rev {
+            if j > 0 {
+                s = self.nm.free_step(&s);
+            }
+            let f = ring.rim_force(&s.q, &s.v);
+            out[0].push(-f[0]);
+            out[1].push(f[1]);
+            out[2].push(f[2]);
         }
-        peak
+        out
     }
 
-    /// The corrected state for a revolution run from `x0` to `x1`, when the
-    /// transient it removes (its spindle-force peak over the next revolution) exceeds
-    /// `threshold` and is smaller than the one the previous jump removed (the
-    /// iteration converges); `None` otherwise.
+    /// Largest weighted complex harmonic 1..=`nh` of three spindle-force signals (the
+    /// steady criterion's measure: My as a force at the ring radius).
+    fn harmonic_size(&self, f: &[Vec<f64>; 3], nh: usize, radius: f64) -> f64 {
+        let w = [1.0, 1.0, 1.0 / radius];
+        (0..3)
+            .flat_map(|c| {
+                complex_harmonics(&f[c], self.per_rev, nh)
+                    .into_iter()
+                    .map(move |(a, b)| w[c] * a.hypot(b))
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The corrected state for a revolution run from `x0` to `x1`, or `None` when a
+    /// jump is not worth it. With `x*` the corrected state, the revolution just run
+    /// carried the transient of the error `x0 - x*` and the next one would carry that
+    /// of `x1 - x*` (linearised); the jump is made when
+    /// - without it, the next revolution is predicted to disagree with this one: the
+    ///   harmonics of the difference of the two transients exceed a fifth of
+    ///   `allowed` (otherwise the jump would cost a revolution: none is compared
+    ///   across it; a fifth keeps what is left of the transient in the analysed
+    ///   window to about a third of the steady tolerance),
+    /// - the transient it removes is not negligible (its harmonics above 5 % of
+    ///   `allowed`; at low speed the belt forgets its start within a revolution and
+    ///   `x* ~ x1`), and
+    /// - that transient is smaller than the one the previous jump removed (the Newton
+    ///   iteration converges; otherwise the transient is left to decay).
     fn correction(
         &mut self,
         x0: (Vector3<f64>, Vector3<f64>),
         x1: (Vector3<f64>, Vector3<f64>),
+        nh: usize,
         radius: f64,
-        threshold: f64,
+        allowed: f64,
     ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let lu = self.lu.as_ref()?;
         let r = Vector6::from_fn(|i, _| {
@@ -270,12 +303,23 @@ impl<'a> Shooting<'a> {
         let d = lu.solve(&r)?;
         let q = x0.0 + d.fixed_rows::<3>(0);
         let v = x0.1 + d.fixed_rows::<3>(3);
-        // the transient left at x1: the jump's size as it would show in the forces
-        let peak = self.transient_peak(q - x1.0, v - x1.1, radius);
-        if !(peak.is_finite() && peak > threshold && peak < self.last_peak) {
+        let next = self.transient(x1.0 - q, x1.1 - v);
+        let removed = self.harmonic_size(&next, nh, radius);
+        if !(removed.is_finite() && removed > 0.05 * allowed && removed < self.last_removed) {
             return None;
         }
-        self.last_peak = peak;
+        let last = self.transient(x0.0 - q, x0.1 - v);
+        let change = [0, 1, 2].map(|c| {
+            next[c]
+                .iter()
+                .zip(&last[c])
+                .map(|(a, b)| a - b)
+                .collect::<Vec<f64>>()
+        });
+        if self.harmonic_size(&change, nh, radius) <= 0.2 * allowed {
+            return None;
+        }
+        self.last_removed = removed;
         Some((q, v))
     }
 }
@@ -570,7 +614,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         if agreeing == 0
             && rev + opts.analyse_revolutions < opts.max_revolutions
             && let Some(sh) = shooting.as_mut()
-            && let Some((q, v)) = sh.correction(rev_start, (st.q, st.v), tire.r, 0.25 * allowed)
+            && let Some((q, v)) = sh.correction(rev_start, (st.q, st.v), nh, tire.r, allowed)
         {
             // jump to the corrected state at this revolution boundary: the contact
             // solved afresh there (its predictor knows nothing of the jump), the
