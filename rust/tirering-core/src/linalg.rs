@@ -1,15 +1,19 @@
 //! Small dense kernels of the contact solves, with run-time dispatch to AVX2 + FMA
 //! where the CPU has them:
-//! - [`MatF32`]: the time loop's row-major matrix–vector product with the matrix stored
-//!   in f32 (half the memory traffic) and each row's dot product accumulated in f64 on
-//!   eight fused multiply-add lanes held in registers (no stores in the inner loop);
+//! - [`MatF32`]: the time loop's row-major matrix–vector products with the matrix stored
+//!   in f32 (half the memory traffic), each row padded with zeros to a whole number of
+//!   sixteen-lane blocks: [`MatF32::gemv`] accumulates each row's dot product in
+//!   f64 on eight fused multiply-add lanes held in registers (no stores in the inner
+//!   loop), [`MatF32::gemv_span_f32`] in f32 on sixteen lanes, four rows at a time
+//!   (each block of `x` loaded once for four rows); both over a span of columns only
+//!   (the others' entries of `x` being zero);
 //! - [`Lu`]: LU factorisation with partial pivoting of the contact Newton matrices
 //!   (row-major, right-looking: every update is a contiguous row operation), the
 //!   solve with one or several right-hand sides.
 //!
-//! Both paths evaluate the same operations in the same order (`f64::mul_add` is
-//! exactly rounded on every target; the LU uses no fused operations at all), so
-//! results are bit-identical on every x86-64 CPU.
+//! Both paths evaluate the same operations in the same order (`f64::mul_add` and
+//! `f32::mul_add` are exactly rounded on every target; the LU uses no fused operations
+//! at all), so results are bit-identical on every x86-64 CPU.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -22,24 +26,33 @@ pub fn factorisations() -> usize {
     FACTORISATIONS.load(Ordering::Relaxed)
 }
 
-/// A row-major matrix stored in f32.
+/// A row-major matrix stored in f32, each row padded with zeros to `stride` columns
+/// (a multiple of [`MatF32::BLOCK`]).
 #[derive(Debug, Clone, Default)]
 pub struct MatF32 {
     rows: usize,
     cols: usize,
+    stride: usize,
     data: Vec<f32>,
 }
 
 impl MatF32 {
+    /// Columns per block of [`MatF32::gemv_span_f32`]: a span starts and ends on a
+    /// multiple of this (the padded row length is one).
+    pub const BLOCK: usize = LANES_F32;
+
     /// Round a nalgebra matrix to f32.
     pub fn from_dmatrix(m: &nalgebra::DMatrix<f64>) -> Self {
-        let mut data = Vec::with_capacity(m.nrows() * m.ncols());
+        let stride = m.ncols().div_ceil(Self::BLOCK) * Self::BLOCK;
+        let mut data = Vec::with_capacity(m.nrows() * stride);
         for r in 0..m.nrows() {
             data.extend(m.row(r).iter().map(|&v| v as f32));
+            data.resize((r + 1) * stride, 0.0);
         }
         MatF32 {
             rows: m.nrows(),
             cols: m.ncols(),
+            stride,
             data,
         }
     }
@@ -49,89 +62,134 @@ impl MatF32 {
         self.rows
     }
 
+    /// Columns of a padded row: the length of `x` in [`MatF32::gemv_span_f32`].
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
     /// True for the empty (default) matrix.
     pub fn is_empty(&self) -> bool {
         self.data.is_empty()
     }
 
-    /// `y = A[..rows] x` for the first `rows` rows (`rows <= self.rows()`).
-    pub fn gemv_top(&self, rows: usize, x: &[f64], y: &mut [f64]) {
+    /// `y = A[.., c0..c1] x[c0..c1]` for every row, each dot product in f64, for a
+    /// product whose entries of `x` outside `c0..c1` are zero (`x` of `cols` entries;
+    /// `0..cols` for the whole product).
+    pub fn gemv(&self, c0: usize, c1: usize, x: &[f64], y: &mut [f64]) {
         assert!(
-            rows <= self.rows && x.len() == self.cols && y.len() == rows,
+            x.len() == self.cols && y.len() == self.rows && c0 <= c1 && c1 <= self.cols,
             "gemv: shape mismatch"
         );
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                unsafe { gemv_avx2(&self.data, self.cols, x, y) };
+                unsafe { gemv_avx2(&self.data, self.stride, c0, c1, x, y) };
                 return;
             }
         }
-        gemv_generic(&self.data, self.cols, x, y)
+        gemv_generic(&self.data, self.stride, c0, c1, x, y)
     }
-}
 
-impl MatF32 {
-    /// `y = A[..rows] x` with `x` in f32 and each row's dot product accumulated in f32
-    /// on sixteen fused lanes (twice the width of [`MatF32::gemv_top`]): for the
-    /// approximate inverse of the chord iteration, whose entries are f32 roundings
-    /// already (a relative error ~1e-6 in the correction only changes the contraction
-    /// of the iteration, not the solution it converges to).
-    pub fn gemv_top_f32(&self, rows: usize, x: &[f32], y: &mut [f64]) {
+    /// `y = A[.., c0..c1] x[c0..c1]` for every row, in f32 arithmetic on sixteen
+    /// fused lanes per row, four rows at a time, for a product whose entries of `x`
+    /// outside `c0..c1` are zero (`x` padded to [`MatF32::stride`]; `c0` and `c1`
+    /// multiples of [`MatF32::BLOCK`]). For the chord corrections of the time loop,
+    /// whose matrix entries are f32 roundings already (a relative error ~1e-6 in a
+    /// correction only changes how fast the iteration contracts, and the consistency
+    /// it leaves in `u = T q` is removed by the f64 product [`MatF32::gemv`]).
+    pub fn gemv_span_f32(&self, c0: usize, c1: usize, x: &[f32], y: &mut [f64]) {
         assert!(
-            rows <= self.rows && x.len() == self.cols && y.len() == rows,
+            x.len() == self.stride
+                && y.len() == self.rows
+                && c0 <= c1
+                && c1 <= self.stride
+                && c0.is_multiple_of(Self::BLOCK)
+                && c1.is_multiple_of(Self::BLOCK),
             "gemv: shape mismatch"
         );
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                unsafe { gemv_f32_avx2(&self.data, self.cols, x, y) };
+                unsafe { gemv_span_f32_avx2(&self.data, self.stride, c0, c1, x, y) };
                 return;
             }
         }
-        gemv_f32_generic(&self.data, self.cols, x, y)
+        gemv_span_f32_generic(&self.data, self.stride, c0, c1, x, y)
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn gemv_f32_avx2(a: &[f32], cols: usize, x: &[f32], y: &mut [f64]) {
-    gemv_f32_generic(a, cols, x, y)
+unsafe fn gemv_span_f32_avx2(
+    a: &[f32],
+    stride: usize,
+    c0: usize,
+    c1: usize,
+    x: &[f32],
+    y: &mut [f64],
+) {
+    gemv_span_f32_generic(a, stride, c0, c1, x, y)
 }
 
 const LANES_F32: usize = 16;
+/// Rows per pass of [`gemv_span_f32_generic`]: four rows share each load of `x`, and
+/// their eight accumulator registers hide the latency of the fused operations.
+const ROWS_F32: usize = 4;
 
 #[inline(always)]
-fn gemv_f32_generic(a: &[f32], cols: usize, x: &[f32], y: &mut [f64]) {
-    for (yi, row) in y.iter_mut().zip(a.chunks_exact(cols)) {
+fn reduce_f32(acc: &[f32; LANES_F32]) -> f64 {
+    let mut half = [0.0_f32; LANES_F32 / 2];
+    for l in 0..LANES_F32 / 2 {
+        half[l] = acc[l] + acc[l + LANES_F32 / 2];
+    }
+    (((half[0] + half[4]) + (half[1] + half[5])) + ((half[2] + half[6]) + (half[3] + half[7])))
+        as f64
+}
+
+#[inline(always)]
+fn gemv_span_f32_generic(a: &[f32], stride: usize, c0: usize, c1: usize, x: &[f32], y: &mut [f64]) {
+    let xs = &x[c0..c1];
+    let mut yc = y.chunks_exact_mut(ROWS_F32);
+    let mut ac = a.chunks_exact(ROWS_F32 * stride);
+    for (y4, a4) in (&mut yc).zip(&mut ac) {
+        let mut acc = [[0.0_f32; LANES_F32]; ROWS_F32];
+        for (b, v) in xs.chunks_exact(LANES_F32).enumerate() {
+            let at = c0 + b * LANES_F32;
+            for (k, acc) in acc.iter_mut().enumerate() {
+                let r = &a4[k * stride + at..k * stride + at + LANES_F32];
+                for l in 0..LANES_F32 {
+                    acc[l] = r[l].mul_add(v[l], acc[l]);
+                }
+            }
+        }
+        for (yi, acc) in y4.iter_mut().zip(&acc) {
+            *yi = reduce_f32(acc);
+        }
+    }
+    for (yi, row) in yc
+        .into_remainder()
+        .iter_mut()
+        .zip(ac.remainder().chunks_exact(stride))
+    {
         let mut acc = [0.0_f32; LANES_F32];
-        let mut rc = row.chunks_exact(LANES_F32);
-        let mut xc = x.chunks_exact(LANES_F32);
-        for (r, v) in (&mut rc).zip(&mut xc) {
+        for (r, v) in row[c0..c1]
+            .chunks_exact(LANES_F32)
+            .zip(xs.chunks_exact(LANES_F32))
+        {
             for l in 0..LANES_F32 {
                 acc[l] = r[l].mul_add(v[l], acc[l]);
             }
         }
-        let mut tail = 0.0_f32;
-        for (r, v) in rc.remainder().iter().zip(xc.remainder()) {
-            tail = r.mul_add(*v, tail);
-        }
-        let mut half = [0.0_f32; LANES_F32 / 2];
-        for l in 0..LANES_F32 / 2 {
-            half[l] = acc[l] + acc[l + LANES_F32 / 2];
-        }
-        *yi = (((half[0] + half[4]) + (half[1] + half[5]))
-            + ((half[2] + half[6]) + (half[3] + half[7]))
-            + tail) as f64;
+        *yi = reduce_f32(&acc);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn gemv_avx2(a: &[f32], cols: usize, x: &[f64], y: &mut [f64]) {
-    gemv_generic(a, cols, x, y)
+unsafe fn gemv_avx2(a: &[f32], stride: usize, c0: usize, c1: usize, x: &[f64], y: &mut [f64]) {
+    gemv_generic(a, stride, c0, c1, x, y)
 }
 
 /// Lanes of the row dot products: eight independent fused multiply-add chains, which
@@ -158,9 +216,9 @@ fn dot(row: &[f32], x: &[f64]) -> f64 {
 }
 
 #[inline(always)]
-fn gemv_generic(a: &[f32], cols: usize, x: &[f64], y: &mut [f64]) {
-    for (yi, row) in y.iter_mut().zip(a.chunks_exact(cols)) {
-        *yi = dot(row, x);
+fn gemv_generic(a: &[f32], stride: usize, c0: usize, c1: usize, x: &[f64], y: &mut [f64]) {
+    for (yi, row) in y.iter_mut().zip(a.chunks_exact(stride)) {
+        *yi = dot(&row[c0..c1], &x[c0..c1]);
     }
 }
 
@@ -348,31 +406,50 @@ mod tests {
 
     #[test]
     fn matches_naive_product() {
-        for (rows, cols) in [(5, 3), (17, 19), (390, 195)] {
+        for (rows, cols) in [(5, 3), (17, 19), (390, 195), (204, 204)] {
             let m = nalgebra::DMatrix::<f64>::from_fn(rows, cols, |r, c| {
                 ((r * 37 + c * 11) % 101) as f64 * 0.01 - 0.5
             });
             let a = MatF32::from_dmatrix(&m);
+            assert_eq!(a.stride() % MatF32::BLOCK, 0);
+            assert!(a.stride() >= cols && a.stride() < cols + MatF32::BLOCK);
             let x: Vec<f64> = (0..cols).map(|i| (i as f64).sin()).collect();
-            for top in [rows, rows / 2] {
-                let mut y = vec![0.0; top];
-                a.gemv_top(top, &x, &mut y);
-                for r in 0..top {
-                    let naive: f64 = (0..cols).map(|c| m[(r, c)] as f32 as f64 * x[c]).sum();
+            for (c0, c1) in [
+                (0, cols),
+                (cols / 3, cols - cols / 4),
+                (cols - 1, cols),
+                (0, 0),
+            ] {
+                let mut y = vec![f64::NAN; rows];
+                a.gemv(c0, c1, &x, &mut y);
+                for r in 0..rows {
+                    let naive: f64 = (c0..c1).map(|c| m[(r, c)] as f32 as f64 * x[c]).sum();
                     assert!((y[r] - naive).abs() < 1e-12 * (1.0 + naive.abs()));
                 }
-                let mut y2 = vec![0.0; top];
-                gemv_generic(&a.data, cols, &x, &mut y2);
+                let mut y2 = vec![f64::NAN; rows];
+                gemv_generic(&a.data, a.stride, c0, c1, &x, &mut y2);
                 assert_eq!(y, y2, "dispatch paths must agree bit for bit");
-                let x32: Vec<f32> = x.iter().map(|&v| v as f32).collect();
-                let mut y3 = vec![0.0; top];
-                a.gemv_top_f32(top, &x32, &mut y3);
-                let mut y4 = vec![0.0; top];
-                gemv_f32_generic(&a.data, cols, &x32, &mut y4);
+            }
+            // the f32 product over a span of columns, x zero outside it
+            let nb = a.stride() / MatF32::BLOCK;
+            for (b0, b1) in [(0, nb), (0, 0), (nb / 3, nb - nb / 4), (nb - 1, nb)] {
+                let (c0, c1) = (b0 * MatF32::BLOCK, b1 * MatF32::BLOCK);
+                let mut xp = vec![0.0_f32; a.stride()];
+                let mut xs = vec![0.0_f64; cols];
+                for c in c0..c1.min(cols) {
+                    xp[c] = x[c] as f32;
+                    xs[c] = xp[c] as f64;
+                }
+                let mut y3 = vec![f64::NAN; rows];
+                a.gemv_span_f32(c0, c1, &xp, &mut y3);
+                let mut y4 = vec![f64::NAN; rows];
+                gemv_span_f32_generic(&a.data, a.stride, c0, c1, &xp, &mut y4);
                 assert_eq!(y3, y4, "dispatch paths must agree bit for bit");
-                for r in 0..top {
-                    let bound: f64 = (0..cols).map(|c| (m[(r, c)] * x[c]).abs()).sum();
-                    assert!((y3[r] - y[r]).abs() <= 1e-5 * bound, "row {r}");
+                let mut y5 = vec![0.0; rows];
+                a.gemv(0, cols, &xs, &mut y5);
+                for r in 0..rows {
+                    let bound: f64 = (0..cols).map(|c| (m[(r, c)] * xs[c]).abs()).sum();
+                    assert!((y3[r] - y5[r]).abs() <= 1e-5 * bound, "row {r}");
                 }
             }
         }

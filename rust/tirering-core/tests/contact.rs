@@ -174,3 +174,96 @@ fn band_solver_matches_newton_along_a_moving_road_without_drift() {
         "drift: {early} N early, {late} N late"
     );
 }
+
+/// The band keeps `u = T q` over a long run: the time steps of 20 revolutions at
+/// 120 km/h (616 per revolution), the belt moving about its static state and a 0.2 mm
+/// order-1 run-out passing through the contact with the tread. Its displacements stay
+/// within 1e-11 m of `T q` (in f64) for its nodal forces, the force still agrees with
+/// the standalone Newton solve from the band's state, and the steps take about one
+/// force evaluation each (the predictor's first correction is accepted).
+#[test]
+fn band_displacements_stay_t_q_over_twenty_revolutions() {
+    use tirering_core::contact::{BandSolver, ContactProblem, Road, Tread, node_resultant};
+    use tirering_core::rolling::Setup;
+    let t = Tire::paper_205_55r16();
+    let setup = Setup::new(&t, 4000.0, 120.0 / 3.6, &ContactOptions::default()).unwrap();
+    let grid = setup.prepared.grid;
+    let per_rev = 616;
+    let (revolutions, steps) = (20, 20 * 616);
+    let angle = |k: usize| k as f64 / per_rev as f64 * std::f64::consts::TAU;
+    let road_at = |k: usize| {
+        let s = angle(k);
+        let q = setup.q0
+            + nalgebra::Vector3::new(
+                0.03e-3 * (s + 0.4).sin(),
+                0.1e-3 * s.sin() + 0.01e-3 * (2.0 * s).cos(),
+                1e-5 * (s - 1.0).cos(),
+            );
+        Road::at_belt(setup.loaded_radius, setup.effective_radius, &q, t.r, None)
+    };
+    let mut tread = setup.prepared.tread.clone();
+    let mut tread_at = |k: usize| {
+        for (j, h) in tread.h_local.iter_mut().enumerate() {
+            *h = t.h0 + 0.2e-3 * (grid.phi(j) - angle(k)).cos();
+        }
+        tread.clone()
+    };
+    fn problem_with<'a>(setup: &'a Setup, tread: &'a Tread, radius: f64) -> ContactProblem<'a> {
+        ContactProblem {
+            kernel: &setup.prepared.kernel,
+            grid: &setup.prepared.grid,
+            tread,
+            radius,
+            machine: setup.prepared.machine,
+        }
+    }
+    let uniform = problem_with(&setup, &setup.prepared.tread, t.r);
+    let mut band = BandSolver::new(&uniform, &road_at(0), &setup.state).unwrap();
+    let opts = ContactOptions::default();
+    let mut worst = 0.0_f64;
+    let mut f_band = nalgebra::Vector3::zeros();
+    let mut last_tread = setup.prepared.tread.clone();
+    for k in 1..=steps {
+        last_tread = tread_at(k);
+        let problem = problem_with(&setup, &last_tread, t.r);
+        f_band = band
+            .solve(&problem, &road_at(k), opts.tol, opts.max_iterations)
+            .unwrap();
+        if k % 97 == 0 || k > steps - per_rev {
+            worst = worst.max(band.consistency(t.r));
+        }
+    }
+    assert!(
+        worst.is_finite() && worst < 1e-11,
+        "u - T q up to {worst:e} m"
+    );
+    // the state the band ended in is the standalone problem's solution
+    let problem = problem_with(&setup, &last_tread, t.r);
+    let road = road_at(steps);
+    let mut state = band.state(&problem);
+    let band_set = state.active.clone();
+    problem
+        .solve(&road, &mut state, opts.method, 1e-13, 200)
+        .unwrap();
+    assert_eq!(state.active, band_set);
+    let mut f_newton = nalgebra::Vector3::zeros();
+    for j in 0..grid.len {
+        if state.active[j] {
+            let f = problem.forces(&road, j, &state.u[j]);
+            f_newton += node_resultant(grid.phi(j), t.r, &state.u[j], &f);
+        }
+    }
+    let bound = t.k_tread_n * setup.solution.contact_length * opts.tol;
+    for c in 0..2 {
+        let e = (f_band[c] - f_newton[c]).abs();
+        assert!(
+            e.is_finite() && e < bound,
+            "component {c}: {e} N >= {bound} N"
+        );
+    }
+    let per_step = band.evaluations as f64 / steps as f64;
+    assert!(
+        per_step < 1.3,
+        "{per_step} evaluations per step over {revolutions} revolutions"
+    );
+}

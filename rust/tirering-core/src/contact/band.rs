@@ -1,54 +1,83 @@
 //! The chord-Newton band solver of the time loop (SPEC §5): unknowns are the nodal
-//! forces on a band of nodes around the contact, with the inverse Jacobian kept across
+//! forces on a band of nodes around the contact, with the chord matrix kept across
 //! steps. Its active set moves by the same update and cycle guard as every contact
 //! iteration ([`ActiveSetGuard`]).
+//!
+//! One chord correction is one matrix–vector product. With `H` the block-diagonal
+//! node Jacobians of the chord matrix (zero blocks for inactive nodes) and
+//! `J = I - H T`, the correction `dq = J^-1 r` satisfies `dq = r + H (T dq)`: the band
+//! keeps `K = T J^-1` (rebuilt at each refresh, which is rare) and computes
+//! `du = K r`, then `dq = r + H du` node by node — the same correction as
+//! `dq = J^-1 r`, `du = T dq`, for one product instead of two. Only the columns where
+//! `r` is non-zero (the nodes in contact, and one that just left it) take part. The
+//! f32 arithmetic of `K r` leaves `u` off `T q` by ~1e-6 of the corrections; every
+//! few corrections `u` is set again from `q` by the f64 product with `T` in f32 (whose
+//! error is linear in the drift of `q` since the band was built, not cumulative).
+//!
+//! A step is accepted after its first correction when the active set held and the
+//! next correction is estimated (from the measured contraction) to be far below the
+//! tolerance: the iterate after the correction is the solution to within that
+//! estimate, and its contact force is the resultant of its nodal forces
+//! ([`BandSolver::resultant`]), so one force evaluation per step suffices.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::newton::{ActiveSetGuard, ContactProblem, ContactState};
-use super::tread::{Road, node_resultant_at};
+use super::tread::Road;
 use crate::error::{Error, Result};
 use crate::linalg::MatF32;
 
 /// Chord-Newton contact solver for the time loop: unknowns are the nodal forces on a
-/// band of nodes around the contact; the inverse Jacobian is kept across steps and
-/// refreshed only when the band moves or the chord iteration slows down. Steps are
-/// warm-started by quadratic extrapolation of the last three solutions.
+/// band of nodes around the contact; the chord matrix is kept across steps and
+/// refreshed only when the active set changes or the chord iteration slows down.
+/// Steps are warm-started by quadratic extrapolation of the last three solutions.
 #[derive(Debug, Clone)]
 pub struct BandSolver {
     lo: usize,
     hi: usize,
     t_bb: DMatrix<f64>,
-    /// T of the band in f32 for `du = T dq` in the time loop: the error this leaves
-    /// in `u = T q` is linear in the drift of q since the last rebuild (< 1e-11 m
-    /// here), not cumulative, and far below the 1e-10 m tolerance. (Its sums stay in
-    /// f64: f32 sums would add up over the steps and moved the harmonics by 2e-6.)
+    /// T of the band in f32, for setting `u = T q` again with f64 sums
+    /// ([`BandSolver::sync`]): with `u_offset`, `u = T q_0 + T_f32 (q - q_0)` for the
+    /// forces `q_0` at the last rebuild, whose error is linear in the drift of q since
+    /// then (< 1e-11 m here), not cumulative, and far below the 1e-10 m tolerance.
+    /// (Its sums stay in f64: f32 sums held over the steps moved the harmonics by 2e-6.)
     t_fast: MatF32,
+    /// `(T - T_f32) q_0` at the last rebuild.
+    u_offset: DVector<f64>,
     sin_cos_phi: Vec<(f64, f64)>,
-    /// `J^-1` in f32: the chord iteration only needs an approximate inverse (the
-    /// residual and `du = T dq` stay in f64, so `u = T q` holds to roundoff).
-    pj: MatF32,
+    /// `K = T J^-1` in f32 at the last refresh: the chord iteration only needs an
+    /// approximate Jacobian (the residual stays in f64, so it converges to the
+    /// solution whatever the rounding of K).
+    k_fast: MatF32,
+    /// The node Jacobians (`H`) and active set K was built with.
+    h_jacs: Vec<Matrix3<f64>>,
     j_active: Vec<bool>,
-    force: Vector3<f64>,
     q: DVector<f64>,
     u: DVector<f64>,
+    /// The last (up to three) accepted solutions (q, u), the newest equal to the iterate.
     history: Vec<(DVector<f64>, DVector<f64>)>,
     r: DVector<f64>,
-    /// `r` in f32 for `J^-1 r`.
+    /// `r` in f32, padded to the stride of `k_fast`, for `K r`.
     r32: Vec<f32>,
     dq: DVector<f64>,
     du: DVector<f64>,
-    jacs: Vec<Matrix3<f64>>,
+    /// The gap `u_s - h_local` of each band node at the last evaluation.
+    gaps: Vec<f64>,
     active: Vec<bool>,
     /// Jacobian refreshes (inversions) so far.
     pub refreshes: usize,
     /// Chord iterations so far.
     pub iterations: usize,
+    /// Force evaluations of the band so far.
+    pub evaluations: usize,
     /// Last measured contraction of the chord iteration (ratio of two successive
     /// corrections), `None` until measured.
     contraction: Option<f64>,
     /// Steps accepted on the contraction estimate since it was last measured.
     since_measured: usize,
+    /// Corrections since `u` was last set from `q`, and the sum of their sizes (m).
+    since_sync: usize,
+    drift: f64,
 }
 
 /// Floor of the contraction estimate (measured: ~0.003 typical, 0.01 at the 99th
@@ -56,9 +85,14 @@ pub struct BandSolver {
 const CONTRACTION_FLOOR: f64 = 0.05;
 /// Measure the contraction again at least every this many steps.
 const MEASURE_EVERY: usize = 8;
+/// Set `u = T q` again after this many steps, or once the corrections since add up
+/// to this much (m): each f32 correction `du = K r` leaves `u` off `T q` by ~1.5e-7
+/// of its size (measured), and the quadratic predictor carries such an error on with
+/// growth ~n^2/2 over n steps.
+const SYNC_EVERY: usize = 32;
+const SYNC_DRIFT: f64 = 1e-8;
 
 const BAND_MARGIN: usize = 4;
-
 impl BandSolver {
     /// Start from a converged contact state.
     pub fn new(problem: &ContactProblem, road: &Road, state: &ContactState) -> Result<BandSolver> {
@@ -78,10 +112,11 @@ impl BandSolver {
             hi: 0,
             t_bb: DMatrix::zeros(0, 0),
             t_fast: MatF32::default(),
+            u_offset: DVector::zeros(0),
             sin_cos_phi: Vec::new(),
-            pj: MatF32::default(),
+            k_fast: MatF32::default(),
+            h_jacs: Vec::new(),
             j_active: Vec::new(),
-            force: Vector3::zeros(),
             q: DVector::zeros(0),
             u: DVector::zeros(0),
             history: Vec::new(),
@@ -89,20 +124,22 @@ impl BandSolver {
             r32: Vec::new(),
             dq: DVector::zeros(0),
             du: DVector::zeros(0),
-            jacs: Vec::new(),
+            gaps: Vec::new(),
             active: Vec::new(),
             refreshes: 0,
             iterations: 0,
+            evaluations: 0,
             contraction: None,
             since_measured: 0,
+            since_sync: 0,
+            drift: 0.0,
         };
         let (lo, hi) = (
             first.saturating_sub(BAND_MARGIN),
             (last + BAND_MARGIN).min(n - 1),
         );
-        b.rebuild(problem, lo, hi);
         let nb = hi - lo + 1;
-        b.q = DVector::from_fn(3 * nb, |r, _| {
+        let q = DVector::from_fn(3 * nb, |r, _| {
             let j = lo + r / 3;
             if state.active[j] {
                 problem.forces(road, j, &state.u[j]).q[r % 3]
@@ -110,7 +147,10 @@ impl BandSolver {
                 0.0
             }
         });
-        b.u = &b.t_bb * &b.q;
+        b.lo = lo;
+        b.hi = hi;
+        b.q = q;
+        b.rebuild(problem, lo, hi);
         Ok(b)
     }
 
@@ -139,6 +179,15 @@ impl BandSolver {
         }
     }
 
+    /// How far the band's displacements are off `T q` for its nodal forces, in f64
+    /// (max over the band, rotations as R beta; m): the consistency the time loop keeps.
+    pub fn consistency(&self, radius: f64) -> f64 {
+        let exact = &self.t_bb * &self.q;
+        max_scaled((&self.u - exact).as_slice(), radius)
+    }
+
+    /// Move the band to the nodes `lo..=hi` (the forces of nodes that stay are kept,
+    /// new ones start at zero) and set `u = T q`.
     fn rebuild(&mut self, problem: &ContactProblem, lo: usize, hi: usize) {
         let (old_lo, old_hi) = (self.lo, self.hi);
         let old_q = std::mem::replace(&mut self.q, DVector::zeros(0));
@@ -158,14 +207,38 @@ impl BandSolver {
         });
         self.u = &self.t_bb * &self.q;
         self.t_fast = MatF32::from_dmatrix(&self.t_bb);
+        let mut fast = DVector::zeros(3 * nb);
+        self.t_fast
+            .gemv(0, 3 * nb, self.q.as_slice(), fast.as_mut_slice());
+        self.u_offset = &self.u - fast;
+        self.since_sync = 0;
+        self.drift = 0.0;
         self.sin_cos_phi = (lo..=hi).map(|j| problem.grid.phi(j).sin_cos()).collect();
-        self.pj = MatF32::default();
+        self.k_fast = MatF32::default();
         self.history.clear();
         self.r = DVector::zeros(3 * nb);
         self.dq = DVector::zeros(3 * nb);
         self.du = DVector::zeros(3 * nb);
-        self.jacs = vec![Matrix3::zeros(); nb];
+        self.gaps = vec![0.0; nb];
         self.active = vec![false; nb];
+    }
+
+    /// Set `u = T q` again from the nodal forces (f64 sums) in every kept solution and
+    /// the iterate (the newest of them), undoing the rounding the f32 corrections left.
+    /// All of them: the predictor extrapolates the kept solutions, and the consistency
+    /// `u - T q` with them (a correction changes `u` and `q` together and leaves it as
+    /// it is), so that an error in one would grow over the steps.
+    fn sync(&mut self) {
+        let m3 = self.q.len();
+        for (q, u) in &mut self.history {
+            self.t_fast.gemv(0, m3, q.as_slice(), u.as_mut_slice());
+            *u += &self.u_offset;
+        }
+        if let Some((_, u)) = self.history.last() {
+            self.u.copy_from(u);
+        }
+        self.since_sync = 0;
+        self.drift = 0.0;
     }
 
     /// Quadratic (early on linear) extrapolation of the last solutions; the history
@@ -202,6 +275,7 @@ impl BandSolver {
         }
     }
 
+    /// Accept the current iterate: keep it for the predictor, set `u = T q` again when due.
     fn remember(&mut self) {
         if self.history.len() == 3 {
             // reuse the oldest entry's storage
@@ -212,78 +286,142 @@ impl BandSolver {
         } else {
             self.history.push((self.q.clone(), self.u.clone()));
         }
+        self.since_sync += 1;
+        if self.since_sync >= SYNC_EVERY || self.drift > SYNC_DRIFT {
+            self.sync();
+        }
     }
 
-    /// Forces, Jacobians and the residual `Q - Q(U)` on the band, on the active set
-    /// `guarded` when given (else the one the contact condition gives); returns the
-    /// global indices of the first and last active node.
+    /// Forces and the residual `Q - Q(U)` on the band, on the active set `guarded`
+    /// when given (else the one the contact condition gives); returns the global
+    /// indices of the first and last active node.
     fn evaluate(
         &mut self,
         problem: &ContactProblem,
         road: &Road,
         guarded: Option<&[bool]>,
     ) -> Option<(usize, usize)> {
+        self.evaluations += 1;
         let nb = self.hi - self.lo + 1;
-        self.force = Vector3::zeros();
         for i in 0..nb {
             let j = self.lo + i;
             let u = self.u.fixed_rows::<3>(3 * i).into_owned();
             let f = problem.forces_at(road, j, self.sin_cos_phi[i], &u, false);
             let qi = self.q.fixed_rows::<3>(3 * i).into_owned();
+            self.gaps[i] = f.u_s - problem.tread.h_local[j];
             self.active[i] = match guarded {
                 Some(set) => set[i],
-                None => f.u_s < problem.tread.h_local[j],
+                None => self.gaps[i] < 0.0,
             };
-            if self.active[i] {
-                self.r.fixed_rows_mut::<3>(3 * i).copy_from(&(qi - f.q));
-                self.force += node_resultant_at(self.sin_cos_phi[i], problem.radius, &u, &f);
-            } else {
-                self.r.fixed_rows_mut::<3>(3 * i).copy_from(&qi);
-            }
+            let r = if self.active[i] { qi - f.q } else { qi };
+            self.r.fixed_rows_mut::<3>(3 * i).copy_from(&r);
         }
         let first = self.active.iter().position(|&a| a)?;
         let last = self.active.iter().rposition(|&a| a)?;
         Some((self.lo + first, self.lo + last))
     }
 
-    /// Rebuild `J^-1` at the iterate of the last evaluation, its active set held.
+    /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) of the nodal forces
+    /// of the iterate on the active set: those of the last evaluation (`Q(U) = q - r`)
+    /// when `evaluated`, else the iterate's own `q`. The force of node j is
+    /// `F_x = R (q_u sin phi + q_v cos phi)`, `F_z = R (q_v sin phi - q_u cos phi)`
+    /// (the tread force `F_n`, `F_t` at eta = phi + beta, resolved at phi), with the
+    /// moment `p_x F_z - p_z F_x + R^2 q_beta` about the ring centre: the same
+    /// resultant as [`super::tread::node_resultant_at`] of the node's forces.
+    fn resultant(&self, radius: f64, evaluated: bool) -> Vector3<f64> {
+        let mut force = Vector3::zeros();
+        for (i, &(sp, cp)) in self.sin_cos_phi.iter().enumerate() {
+            if !self.active[i] {
+                continue;
+            }
+            let mut q = self.q.fixed_rows::<3>(3 * i).into_owned();
+            if evaluated {
+                q -= self.r.fixed_rows::<3>(3 * i);
+            }
+            let u = self.u.fixed_rows::<3>(3 * i);
+            let fx = radius * (q[0] * sp + q[1] * cp);
+            let fz = radius * (q[1] * sp - q[0] * cp);
+            let px = (radius + u[0]) * sp + u[1] * cp;
+            let pz = -(radius + u[0]) * cp + u[1] * sp;
+            force += Vector3::new(fx, fz, px * fz - pz * fx + q[2] * radius * radius);
+        }
+        force
+    }
+
+    /// Whether the contact condition at the corrected iterate proposes the set it did at
+    /// the last evaluation: only nodes whose gap was within reach of their correction
+    /// are evaluated again (the gap moves by at most |du| + |dv| + |v_s dbeta|).
+    fn set_holds_after_correction(&self, problem: &ContactProblem, road: &Road) -> bool {
+        (0..self.gaps.len()).all(|i| {
+            let d = self.du.fixed_rows::<3>(3 * i);
+            let reach = 2.0 * (d[0].abs() + d[1].abs() + problem.radius * d[2].abs());
+            if self.gaps[i].abs() > reach {
+                return true;
+            }
+            let u = self.u.fixed_rows::<3>(3 * i).into_owned();
+            (problem.gap(road, self.lo + i, &u) < 0.0) == (self.gaps[i] < 0.0)
+        })
+    }
+
+    /// Rebuild the chord matrix `K = T J^-1` at the iterate of the last evaluation, its
+    /// active set held.
     fn refresh(&mut self, problem: &ContactProblem, road: &Road) -> Result<()> {
         let radius = problem.radius;
         let nb = self.hi - self.lo + 1;
+        self.h_jacs.clear();
+        self.h_jacs.resize(nb, Matrix3::zeros());
         for i in (0..nb).filter(|&i| self.active[i]) {
             let u = self.u.fixed_rows::<3>(3 * i).into_owned();
-            self.jacs[i] = problem
+            self.h_jacs[i] = problem
                 .forces_at(road, self.lo + i, self.sin_cos_phi[i], &u, true)
                 .jac;
         }
         let mut jm = DMatrix::<f64>::identity(3 * nb, 3 * nb);
-        for i in 0..nb {
-            if self.active[i] {
-                let ht = self.jacs[i] * self.t_bb.rows(3 * i, 3);
-                let mut dst = jm.rows_mut(3 * i, 3);
-                dst -= ht;
-            }
+        for i in (0..nb).filter(|&i| self.active[i]) {
+            let ht = self.h_jacs[i] * self.t_bb.rows(3 * i, 3);
+            let mut dst = jm.rows_mut(3 * i, 3);
+            dst -= ht;
         }
         let inv = jm.try_inverse().ok_or_else(|| Error::NoConvergence {
             what: "rolling contact (singular Jacobian)".into(),
             iterations: self.iterations,
             residual: max_scaled(self.r.as_slice(), radius),
         })?;
-        self.pj = MatF32::from_dmatrix(&inv);
-        self.j_active = self.active.clone();
+        self.k_fast = MatF32::from_dmatrix(&(&self.t_bb * inv));
+        self.r32 = vec![0.0; self.k_fast.stride()];
+        self.j_active.clone_from(&self.active);
         self.refreshes += 1;
         Ok(())
     }
 
-    /// The chord correction `dq = J^-1 r` in f32 arithmetic (`J^-1` is approximate
-    /// anyway: its rounding only changes the contraction of the iteration), and
-    /// `du = T dq` with f64 sums (`u = T q` holds to roundoff).
-    fn correction(&mut self, m3: usize) {
-        self.r32.clear();
-        self.r32.extend(self.r.iter().map(|&v| v as f32));
-        self.pj.gemv_top_f32(m3, &self.r32, self.dq.as_mut_slice());
-        self.t_fast
-            .gemv_top(m3, self.dq.as_slice(), self.du.as_mut_slice());
+    /// The chord correction: `du = K r` in f32 arithmetic over the columns where `r`
+    /// is non-zero, then `dq = r + H du` node by node (f64).
+    fn correction(&mut self) {
+        let mut span: Option<(usize, usize)> = None;
+        for (k, (x, &v)) in self.r32.iter_mut().zip(self.r.iter()).enumerate() {
+            *x = v as f32;
+            if *x != 0.0 {
+                span = Some((span.map_or(k, |s| s.0), k + 1));
+            }
+        }
+        let block = MatF32::BLOCK;
+        let (c0, c1) = span.map_or((0, 0), |(a, b)| {
+            (
+                a / block * block,
+                (b.div_ceil(block) * block).min(self.r32.len()),
+            )
+        });
+        self.k_fast
+            .gemv_span_f32(c0, c1, &self.r32, self.du.as_mut_slice());
+        for (i, h) in self.h_jacs.iter().enumerate() {
+            let r = self.r.fixed_rows::<3>(3 * i);
+            let dq = if self.j_active[i] {
+                r + h * self.du.fixed_rows::<3>(3 * i)
+            } else {
+                r.into_owned()
+            };
+            self.dq.fixed_rows_mut::<3>(3 * i).copy_from(&dq);
+        }
     }
 
     /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) for this road and tread.
@@ -291,7 +429,12 @@ impl BandSolver {
     /// Each pass evaluates the nodal forces at the current iterate and applies the
     /// chord-Newton correction. The iterate is accepted, with the forces evaluated at
     /// it, once the last correction was below `tol` and the active set did not change
-    /// (the criterion of the standalone contact solve). The inverse Jacobian is rebuilt
+    /// (the criterion of the standalone contact solve) or once the next correction is
+    /// estimated from the measured contraction to be below `tol / 2`. After a
+    /// correction whose active set held (at the first evaluation of a step: since the
+    /// last accepted step) and holds at the corrected iterate, the corrected iterate
+    /// is accepted with the resultant of its nodal forces when that correction was
+    /// below `tol`, or the next one is so estimated. The chord matrix is rebuilt
     /// whenever the active set differs from the one it was built for, or when the
     /// iteration contracts slowly.
     pub fn solve(
@@ -302,6 +445,7 @@ impl BandSolver {
         max_iterations: usize,
     ) -> Result<Vector3<f64>> {
         let n = problem.grid.len;
+        let radius = problem.radius;
         // the active set of the last accepted step (none right after a rebuild)
         let mut accepted_set = (!self.history.is_empty()).then(|| self.active.clone());
         self.predict();
@@ -359,22 +503,19 @@ impl BandSolver {
             }
             let same_set = prev_set.as_ref() == Some(&self.active);
             if last_du < tol && same_set {
+                let force = self.resultant(radius, true);
                 self.remember();
-                return Ok(self.force);
+                return Ok(force);
             }
             // The chord iteration converges linearly: the next correction would be about
             // contraction x the last one. When that is well below the tolerance, the
             // forces just evaluated are converged; accept them without computing it
             // (the contraction is measured again every few steps).
-            if same_set
-                && self.since_measured < MEASURE_EVERY
-                && self
-                    .contraction
-                    .is_some_and(|c| c.max(CONTRACTION_FLOOR) * last_du < 0.5 * tol)
-            {
+            if same_set && self.contraction_says_converged(last_du, tol) {
                 self.since_measured += 1;
+                let force = self.resultant(radius, true);
                 self.remember();
-                return Ok(self.force);
+                return Ok(force);
             }
             if it >= max_iterations {
                 return Err(Error::NoConvergence {
@@ -383,16 +524,15 @@ impl BandSolver {
                     residual: last_du,
                 });
             }
-            let m3 = 3 * (self.hi - self.lo + 1);
-            if self.pj.is_empty() || self.active != self.j_active {
+            if self.k_fast.is_empty() || self.active != self.j_active {
                 self.refresh(problem, road)?;
             }
-            self.correction(m3);
-            let mut m = max_scaled(self.du.as_slice(), problem.radius);
+            self.correction();
+            let mut m = max_scaled(self.du.as_slice(), radius);
             if it >= 2 && m > 0.3 * last_du {
                 self.refresh(problem, road)?;
-                self.correction(m3);
-                m = max_scaled(self.du.as_slice(), problem.radius);
+                self.correction();
+                m = max_scaled(self.du.as_slice(), radius);
             }
             if same_set && last_du.is_finite() && last_du > 0.0 {
                 self.contraction = Some(m / last_du);
@@ -400,23 +540,45 @@ impl BandSolver {
             }
             self.q -= &self.dq;
             self.u -= &self.du;
+            self.drift += m;
             it += 1;
             self.iterations += 1;
             // at the first evaluation of a step: the set held since the last accepted step
             let held = same_set || (it == 1 && accepted_set.as_ref() == Some(&self.active));
-            if m < tol && held {
-                // This correction is below tolerance and the active set held over two
-                // evaluations (or, at the predicted iterate, since the last accepted
-                // step): the forces evaluated just before it are converged to within
-                // one sub-tolerance correction (~K * 1e-10 m); accept them rather than
-                // paying for another evaluation. (At low speed the predictor alone
-                // is that close: one evaluation per step.)
-                self.remember();
-                return Ok(self.force);
+            if held {
+                // The set held over the evaluations, and this correction was below the
+                // tolerance or the next one will be far below it: the corrected iterate
+                // is the solution to within that next correction, and the resultant of
+                // its nodal forces is its contact force (off the force at it by the
+                // residual that next correction would remove). Accept it when the
+                // contact condition there proposes the same set, without paying for
+                // another evaluation. (At low speed the predictor alone is within
+                // tolerance; at high speed the contraction, ~0.003, makes one
+                // correction enough: one evaluation per step either way.)
+                let below = m < tol;
+                let estimated = !below && self.contraction_says_converged(m, tol);
+                let holds = (below || estimated) && self.set_holds_after_correction(problem, road);
+                if holds {
+                    if estimated {
+                        self.since_measured += 1;
+                    }
+                    let force = self.resultant(radius, false);
+                    self.remember();
+                    return Ok(force);
+                }
             }
             last_du = m;
             prev_set = Some(self.active.clone());
         }
+    }
+
+    /// Whether the measured contraction (measured within the last few steps, floored)
+    /// puts the correction after one of size `last` below `tol / 2`.
+    fn contraction_says_converged(&self, last: f64, tol: f64) -> bool {
+        self.since_measured < MEASURE_EVERY
+            && self
+                .contraction
+                .is_some_and(|c| c.max(CONTRACTION_FLOOR) * last < 0.5 * tol)
     }
 }
 
