@@ -159,6 +159,7 @@ impl BandSolver {
     /// iterate.
     pub fn forget_history(&mut self) {
         self.history.clear();
+        self.sync();
     }
 
     /// The current iterate as a full contact state: `U = T Q` at every node for the
@@ -224,7 +225,7 @@ impl BandSolver {
     }
 
     /// Set `u = T q` again from the nodal forces (f64 sums) in every kept solution and
-    /// the iterate (the newest of them), undoing the rounding the f32 corrections left.
+    /// the iterate (the newest of them, if any), undoing the rounding the f32 corrections left.
     /// All of them: the predictor extrapolates the kept solutions, and the consistency
     /// `u - T q` with them (a correction changes `u` and `q` together and leaves it as
     /// it is), so that an error in one would grow over the steps.
@@ -234,8 +235,13 @@ impl BandSolver {
             self.t_fast.gemv(0, m3, q.as_slice(), u.as_mut_slice());
             *u += &self.u_offset;
         }
-        if let Some((_, u)) = self.history.last() {
-            self.u.copy_from(u);
+        match self.history.last() {
+            Some((_, u)) => self.u.copy_from(u),
+            None => {
+                self.t_fast
+                    .gemv(0, m3, self.q.as_slice(), self.u.as_mut_slice());
+                self.u += &self.u_offset;
+            }
         }
         self.since_sync = 0;
         self.drift = 0.0;
