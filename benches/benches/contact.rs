@@ -67,6 +67,18 @@ fn benches(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    c.bench_function("solve_contact_load_control_4kN_120kmh", |b| {
+        b.iter(|| {
+            solve_contact(
+                black_box(&tire),
+                Control::Load(4000.0),
+                RollingRadius::Solve,
+                Speed::Linear(120.0 / 3.6),
+                &opts,
+            )
+            .unwrap()
+        })
+    });
     c.bench_function("solve_contact_load_control_4kN", |b| {
         b.iter(|| {
             solve_contact(

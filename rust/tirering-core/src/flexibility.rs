@@ -6,7 +6,7 @@
 //! only through `phi_j - phi_k`, so on a uniform grid it is block Toeplitz: the
 //! [`Kernel`] stores the `2N - 1` distinct 3x3 blocks, built in O(N * modes).
 
-use nalgebra::{DMatrix, Matrix3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::error::{Error, Result, finite, size_in};
 use crate::limits::{MAX_N_MAX, MAX_NODE_SPACING, MIN_NODE_SPACING};
@@ -170,7 +170,7 @@ unsafe fn modal_sums_avx2(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>
 
 #[inline(always)]
 fn modal_sums_generic(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>> {
-    const RESEED: usize = 16;
+    const RESEED: usize = 32;
     let len = grid.len;
     let groups = f.n.len().div_ceil(MODE_LANES);
     let padded = groups * MODE_LANES;
@@ -234,6 +234,27 @@ fn modal_sums_generic(f: &ModalFactors, grid: &Grid) -> Result<Vec<[f64; 6]>> {
     Ok(sums)
 }
 
+/// Lanes of [`dot_lanes`].
+const DOT_LANES: usize = 4;
+
+/// `a . b` on [`DOT_LANES`] independent chains, summed pairwise.
+#[inline(always)]
+fn dot_lanes(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0_f64; DOT_LANES];
+    let mut ac = a.chunks_exact(DOT_LANES);
+    let mut bc = b.chunks_exact(DOT_LANES);
+    for (r, v) in (&mut ac).zip(&mut bc) {
+        for l in 0..DOT_LANES {
+            acc[l] += r[l] * v[l];
+        }
+    }
+    let mut tail = 0.0_f64;
+    for (r, v) in ac.remainder().iter().zip(bc.remainder()) {
+        tail += r * v;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// The block from its modal sums: `sum A n^2 cos`, `sum A n sin`, `sum A n (1-n^2) sin`,
 /// `sum A cos`, `sum A (1-n^2) cos`, `sum A (1-n^2)^2 cos` of `psi = chi_n - n delta`.
 fn block_from_sums(
@@ -279,6 +300,10 @@ pub fn modal_block(
 pub struct Kernel {
     len: usize,
     blocks: Vec<Matrix3<f64>>,
+    /// The blocks entry by entry, distances reversed: entry `(a, b)` of `T(j, k)` at
+    /// `[(3 a + b) * (2 len - 1) + len - 1 - j + k]`, so that the loads of a run of
+    /// consecutive nodes meet a contiguous slice ([`Kernel::displacements`]).
+    planar: Vec<f64>,
     /// First mode included.
     pub n_min: usize,
     /// Last mode included.
@@ -299,13 +324,21 @@ impl Kernel {
         let f = modal_factors(tire, omega, n_min, n_max)?;
         let len = grid.len;
         let sums = modal_sums(&f, grid)?;
-        let blocks = sums
+        let blocks: Vec<Matrix3<f64>> = sums
             .iter()
             .map(|&[nnc, ns, nps, c, pc, ppc]| block_from_sums(nnc, ns, nps, c, pc, ppc, tire.r))
             .collect();
+        let width = blocks.len();
+        let mut planar = vec![0.0; 9 * width];
+        for (i, blk) in blocks.iter().rev().enumerate() {
+            for e in 0..9 {
+                planar[e * width + i] = blk[(e / 3, e % 3)];
+            }
+        }
         Ok(Kernel {
             len,
             blocks,
+            planar,
             n_min,
             n_max,
             omega,
@@ -326,6 +359,56 @@ impl Kernel {
     #[inline]
     pub fn block(&self, j: usize, k: usize) -> &Matrix3<f64> {
         &self.blocks[j + self.len - 1 - k]
+    }
+
+    /// `U_j = sum_k T(j, k) Q_k` at every node for loads `q` at `nodes` (in any order):
+    /// per run of consecutive ascending nodes, nine contiguous dot products per output
+    /// node.
+    pub fn displacements(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.displacements_avx2(nodes, q) };
+            }
+        }
+        self.displacements_generic(nodes, q)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn displacements_avx2(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        self.displacements_generic(nodes, q)
+    }
+
+    #[inline(always)]
+    fn displacements_generic(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        assert_eq!(nodes.len(), q.len(), "kernel: one load per node");
+        let len = self.len;
+        let width = 2 * len - 1;
+        let mut u = vec![Vector3::zeros(); len];
+        // the loads component by component, each run of consecutive nodes contiguous
+        let planar_q: [Vec<f64>; 3] = std::array::from_fn(|b| q.iter().map(|v| v[b]).collect());
+        let mut start = 0;
+        while start < nodes.len() {
+            let mut end = start + 1;
+            while end < nodes.len() && nodes[end] == nodes[end - 1] + 1 {
+                end += 1;
+            }
+            let k0 = nodes[start];
+            let count = end - start;
+            for (j, uj) in u.iter_mut().enumerate() {
+                let offset = len - 1 - j + k0;
+                let mut sum = [0.0_f64; 3];
+                for (e, s) in (0..9).map(|e| (e, e / 3)) {
+                    let row = &self.planar[e * width + offset..e * width + offset + count];
+                    sum[s] += dot_lanes(row, &planar_q[e % 3][start..end]);
+                }
+                *uj += Vector3::new(sum[0], sum[1], sum[2]);
+            }
+            start = end;
+        }
+        u
     }
 
     /// Check that the dense matrix of `grid` stays within
@@ -431,6 +514,30 @@ mod tests {
                 modal_sums(&f, &g).unwrap(),
                 modal_sums_generic(&f, &g).unwrap()
             );
+        }
+    }
+
+    #[test]
+    fn displacements_equal_the_block_sums() {
+        // runs of consecutive nodes, a single node and a gap, against the blocks one
+        // by one; both dispatch paths give the same bits
+        let t = Tire::paper_205_55r16();
+        let g = Grid::window(0.4, 0.002, t.r).unwrap();
+        let k = Kernel::build(&t, 80.0, &g, 0, 100).unwrap();
+        let nodes: Vec<usize> = (30..70).chain([75]).chain(80..83).collect();
+        let q: Vec<Vector3<f64>> = nodes
+            .iter()
+            .map(|&j| Vector3::new((j as f64).sin(), (0.3 * j as f64).cos(), 1e-2 * j as f64))
+            .collect();
+        let u = k.displacements(&nodes, &q);
+        assert_eq!(u, k.displacements_generic(&nodes, &q));
+        let scale = u.iter().map(|v| v.amax()).fold(0.0, f64::max);
+        for (j, uj) in u.iter().enumerate() {
+            let direct = nodes
+                .iter()
+                .zip(&q)
+                .fold(Vector3::zeros(), |acc, (&n, qn)| acc + k.block(j, n) * qn);
+            assert!((uj - direct).amax() < 1e-14 * scale, "node {j}");
         }
     }
 

@@ -286,18 +286,61 @@ impl Lu {
         for k in 0..n {
             x.swap(k, self.piv[k]);
         }
-        for i in 0..n {
-            let row = &self.lu[i * n..i * n + i];
-            let s: f64 = row.iter().zip(&x[..i]).map(|(l, y)| l * y).sum();
-            x[i] -= s;
-        }
-        for i in (0..n).rev() {
-            let row = &self.lu[i * n + i + 1..(i + 1) * n];
-            let s: f64 = row.iter().zip(&x[i + 1..]).map(|(u, y)| u * y).sum();
-            x[i] = (x[i] - s) / self.lu[i * n + i];
-        }
+        substitute(n, &self.lu, x);
         x.iter().all(|v| v.is_finite()).then_some(())
     }
+}
+
+/// Forward and back substitution with the packed factors (`x` already permuted).
+fn substitute(n: usize, lu: &[f64], x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { substitute_avx2(n, lu, x) };
+        }
+    }
+    substitute_generic(n, lu, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn substitute_avx2(n: usize, lu: &[f64], x: &mut [f64]) {
+    substitute_generic(n, lu, x)
+}
+
+#[inline(always)]
+fn substitute_generic(n: usize, lu: &[f64], x: &mut [f64]) {
+    for i in 0..n {
+        let s = dot_lanes(&lu[i * n..i * n + i], &x[..i]);
+        x[i] -= s;
+    }
+    for i in (0..n).rev() {
+        let s = dot_lanes(&lu[i * n + i + 1..(i + 1) * n], &x[i + 1..]);
+        x[i] = (x[i] - s) / lu[i * n + i];
+    }
+}
+
+/// Lanes of the substitution's row dot products.
+const SOLVE_LANES: usize = 8;
+
+/// `a . b` on [`SOLVE_LANES`] independent chains, summed pairwise (no fused operation:
+/// the same bits on every path).
+#[inline(always)]
+fn dot_lanes(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0_f64; SOLVE_LANES];
+    let mut ac = a.chunks_exact(SOLVE_LANES);
+    let mut bc = b.chunks_exact(SOLVE_LANES);
+    for (r, v) in (&mut ac).zip(&mut bc) {
+        for l in 0..SOLVE_LANES {
+            acc[l] += r[l] * v[l];
+        }
+    }
+    let mut tail = 0.0_f64;
+    for (r, v) in ac.remainder().iter().zip(bc.remainder()) {
+        tail += r * v;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
 /// Columns per panel of the blocked factorisation: the rows below are updated once per
@@ -480,6 +523,11 @@ mod tests {
             Lu::new(&a).lu,
             "dispatch paths must agree bit for bit"
         );
+        let mut y = b.column(1).as_slice().to_vec();
+        let mut y_generic = y.clone();
+        substitute(n, &generic, &mut y);
+        substitute_generic(n, &generic, &mut y_generic);
+        assert_eq!(y, y_generic, "dispatch paths must agree bit for bit");
         // rank-deficient: a repeated row
         let mut s = a.clone();
         let r0 = s.row(3).into_owned();

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::contact::bordered::{Free, coarse_start, speed_fixed_point};
+use crate::contact::bordered::{Free, point_stiffness, prepare_started, speed_fixed_point};
 use crate::contact::driver::solution_of;
 use crate::contact::{
     ContactOptions, ContactProblem, ContactSolution, ContactState, Control, Method, Prepared, Road,
@@ -83,26 +83,21 @@ impl Setup {
         opts: &ContactOptions,
     ) -> Result<Option<Setup>> {
         let free_radius = tire.free_radius();
-        let mut prepared = Prepared::new(tire, speed / free_radius, 2, opts)?;
+        let omega = speed / free_radius;
         // first guess: the ring's point-load stiffness, as the nested load control
-        let deflection = load * prepared.kernel.block(0, 0)[(0, 0)] / tire.r;
+        let deflection = load / point_stiffness(tire, omega, 2, opts)?;
         let mut road = Road::new(
             free_radius - deflection,
             free_radius - deflection / 3.0,
-            prepared.machine.drum_radius,
+            opts.machine.drum_radius,
         );
         let free = Free {
             load: Some(load),
             rolling_radius: true,
             belt: Some((tire.k_bx, tire.k_bt)),
         };
-        let mut state = ContactState::undeformed(prepared.grid.len);
-        if let Some((start_road, start_state, start_omega)) =
-            coarse_start(&prepared, tire, Some(speed), opts, &road, free)?
-        {
-            (road, state) = (start_road, start_state);
-            prepared.set_speed(tire, start_omega, 2, opts.n_max)?;
-        }
+        let (mut prepared, mut state) =
+            prepare_started(tire, omega, 2, opts, Some(speed), &mut road, free)?;
         // On a drum the slip s = shift.x + shift.arc splits into the drum's
         // translation -x_b and the arc shift -R theta_b: keep s, set x_b from each
         // solve's F_x (a fixed point contracting by ~(a/R_d)^2).

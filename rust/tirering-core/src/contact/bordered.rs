@@ -607,14 +607,9 @@ pub(super) fn solve_contact_bordered(
     opts: &ContactOptions,
 ) -> Result<Option<ContactSolution>> {
     let free_radius = tire.free_radius();
-    let mut prepared = Prepared::new(tire, omega, 0, opts)?;
     let distance = match control {
         Control::LoadedRadius(rl) => rl,
-        Control::Load(load) => {
-            // the point-load stiffness of the ring, as the nested load control starts
-            let k_point = tire.r / prepared.kernel.block(0, 0)[(0, 0)];
-            free_radius - load / k_point
-        }
+        Control::Load(load) => free_radius - load / point_stiffness(tire, omega, 0, opts)?,
     };
     let mut road = Road::new(
         distance,
@@ -622,7 +617,7 @@ pub(super) fn solve_contact_bordered(
             RollingRadius::Given(re) => re,
             RollingRadius::Solve => free_radius - (free_radius - distance) / 3.0,
         },
-        prepared.machine.drum_radius,
+        opts.machine.drum_radius,
     );
     let free = Free {
         load: match control {
@@ -632,15 +627,7 @@ pub(super) fn solve_contact_bordered(
         rolling_radius: rolling == RollingRadius::Solve,
         belt: None,
     };
-    let mut state = ContactState::undeformed(prepared.grid.len);
-    if let Some((start_road, start_state, start_omega)) =
-        coarse_start(&prepared, tire, v_lin, opts, &road, free)?
-    {
-        (road, state) = (start_road, start_state);
-        if v_lin.is_some() {
-            prepared.set_speed(tire, start_omega, 0, opts.n_max)?;
-        }
-    }
+    let (mut prepared, mut state) = prepare_started(tire, omega, 0, opts, v_lin, &mut road, free)?;
     let Some(v) = v_lin else {
         // the spin is given: one bordered solve
         let problem = prepared.problem(tire.r);
@@ -751,6 +738,52 @@ fn finish(
     Some(solution_of(problem, road, state, omega, tire, total, last))
 }
 
+/// The point-load radial stiffness of the ring, `R / T_uu(0)` (N/m), for the first
+/// guess of the deflection (as the nested load control starts).
+pub(crate) fn point_stiffness(
+    tire: &Tire,
+    omega: f64,
+    n_min: usize,
+    opts: &ContactOptions,
+) -> Result<f64> {
+    opts.machine.validate(tire, opts.window)?;
+    let signed = opts.machine.direction.sign() * omega;
+    Ok(tire.r / crate::flexibility::modal_block(tire, signed, 0.0, n_min, opts.n_max)?[(0, 0)])
+}
+
+/// The prepared problem (`n_min..=n_max` modes) and the start of its bordered solve:
+/// the spin `omega` (rad/s), or with a travel speed `speed` (m/s) the spin of the
+/// coarse start's speed fixed point, so that the fine kernel is built once for the
+/// spin it will start from; `road` (the guess) receives the coarse solution's road.
+/// Without a coarse start (see [`coarse_solution`]) the undeformed ring.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn prepare_started(
+    tire: &Tire,
+    omega: f64,
+    n_min: usize,
+    opts: &ContactOptions,
+    speed: Option<f64>,
+    road: &mut Road,
+    free: Free,
+) -> Result<(Prepared, ContactState)> {
+    let (grid, tread) = Prepared::layout(tire, opts)?;
+    let signed = opts.machine.direction.sign() * omega;
+    let coarse = coarse_solution(tire, &grid, &tread, opts, signed, n_min, speed, road, free)?;
+    let omega = match (&coarse, speed) {
+        (Some((c, _, _)), Some(_)) => c.kernel.omega.abs(),
+        _ => omega,
+    };
+    let prepared = Prepared::with_layout(tire, omega, n_min, opts, grid, tread)?;
+    let state = match coarse {
+        Some((c, start, state)) => {
+            *road = start;
+            carry_over(&c, &start, &state, &prepared, tire)
+        }
+        None => ContactState::undeformed(prepared.grid.len),
+    };
+    Ok((prepared, state))
+}
+
 /// Arc length between nodes (m) that the coarse start aims at: about a sixth of a
 /// small car tire's contact length, so that even a light load puts several nodes in
 /// contact.
@@ -760,28 +793,30 @@ const COARSE_SPACING: f64 = 8e-3;
 /// a start that is itself started coarser).
 const COARSENING: usize = 4;
 
-/// A start for the bordered solve on `prepared` (the road guess `road`, the globals
-/// `free`) from the same problem solved on a grid about [`COARSENING`] times coarser —
-/// itself started the same way — with the speed fixed point run there when the travel
-/// speed `speed` is given (m/s). The coarse solution's nodal forces carry over as a
-/// force density, `U = T Q` on the fine grid, so the fine solve starts next to its
-/// active set: from the undeformed ring every node the road reaches is active at
+/// The bordered problem of the grid `fine` and tread `tread` (road guess `road`,
+/// globals `free`, spin `omega` signed) solved on a grid about [`COARSENING`] times
+/// coarser — itself started the same way — with the speed fixed point run there when
+/// the travel speed `speed` is given (m/s): the start of the fine solve
+/// ([`carry_over`]). From the undeformed ring every node the road reaches is active at
 /// first (about twice the final contact), and the first factorisations, by far the
-/// largest, are spent shrinking it.
+/// largest, are spent shrinking it; from the coarse solution the fine solve starts
+/// next to its active set.
 ///
-/// Returns the road (distance, R_e, tip shift), the state and the spin magnitude
-/// (rad/s) of the coarse solution; `None` when the grid is already coarse or the
-/// coarse solve does not converge cleanly (the fine solve then starts from the
-/// undeformed ring).
-pub(crate) fn coarse_start(
-    prepared: &Prepared,
+/// Returns the coarse problem, road (distance, R_e, tip shift) and state; `None` when
+/// the grid is already coarse or the coarse solve does not converge cleanly (the fine
+/// solve then starts from the undeformed ring).
+#[allow(clippy::too_many_arguments)]
+fn coarse_solution(
     tire: &Tire,
-    speed: Option<f64>,
+    fine: &Grid,
+    tread: &Tread,
     opts: &ContactOptions,
+    omega: f64,
+    n_min: usize,
+    speed: Option<f64>,
     road: &Road,
     free: Free,
-) -> Result<Option<(Road, ContactState, f64)>> {
-    let fine = &prepared.grid;
+) -> Result<Option<(Prepared, Road, ContactState)>> {
     let intervals = fine.len - 1;
     let factor = ((COARSE_SPACING / (tire.r * fine.dphi)) as usize).min(COARSENING);
     let coarse_intervals = intervals.div_ceil(factor.max(1));
@@ -798,31 +833,37 @@ pub(crate) fn coarse_start(
     let nearest: Vec<usize> = (0..grid.len)
         .map(|i| (((grid.phi(i) - fine.phi0) / fine.dphi).round() as usize).min(intervals))
         .collect();
-    let tread = Tread {
-        h_local: nearest.iter().map(|&j| prepared.tread.h_local[j]).collect(),
-        k_n: nearest
-            .iter()
-            .map(|&j| prepared.tread.k_n[j] * scale)
-            .collect(),
-        k_t: nearest
-            .iter()
-            .map(|&j| prepared.tread.k_t[j] * scale)
-            .collect(),
-        moment: prepared.tread.moment,
+    let coarse_tread = Tread {
+        h_local: nearest.iter().map(|&j| tread.h_local[j]).collect(),
+        k_n: nearest.iter().map(|&j| tread.k_n[j] * scale).collect(),
+        k_t: nearest.iter().map(|&j| tread.k_t[j] * scale).collect(),
+        moment: tread.moment,
     };
-    let (n_min, n_max) = (prepared.kernel.n_min, prepared.kernel.n_max);
-    let kernel = Kernel::build(tire, prepared.kernel.omega, &grid, n_min, n_max)?;
+    let start = coarse_solution(
+        tire,
+        &grid,
+        &coarse_tread,
+        opts,
+        omega,
+        n_min,
+        speed,
+        road,
+        free,
+    )?;
+    let spin = match (&start, speed) {
+        (Some((c, _, _)), Some(_)) => c.kernel.omega,
+        _ => omega,
+    };
+    let kernel = Kernel::build(tire, spin, &grid, n_min, opts.n_max)?;
     let mut coarse = Prepared {
         grid,
         kernel,
-        tread,
-        machine: prepared.machine,
+        tread: coarse_tread,
+        machine: opts.machine,
     };
-    let (mut start, mut state) = match coarse_start(&coarse, tire, speed, opts, road, free)? {
-        Some((start, state, omega)) => {
-            if speed.is_some() {
-                coarse.set_speed(tire, omega, n_min, n_max)?;
-            }
+    let (mut road, mut state) = match start {
+        Some((c, start, state)) => {
+            let state = carry_over(&c, &start, &state, &coarse, tire);
             (start, state)
         }
         None => (*road, ContactState::undeformed(coarse.grid.len)),
@@ -834,7 +875,7 @@ pub(crate) fn coarse_start(
             v,
             n_min,
             opts,
-            &mut start,
+            &mut road,
             &mut state,
             free,
             30,
@@ -844,7 +885,7 @@ pub(crate) fn coarse_start(
         None => coarse
             .problem(tire.r)
             .solve_bordered(
-                &mut start,
+                &mut road,
                 &mut state,
                 free,
                 opts.tol,
@@ -853,37 +894,45 @@ pub(crate) fn coarse_start(
             )
             .is_ok(),
     };
-    let problem = coarse.problem(tire.r);
-    if !solved || !problem.is_clean(&start, &state) {
+    if !solved || !coarse.problem(tire.r).is_clean(&road, &state) {
         return Ok(None);
     }
-    // nodal forces as a density per radian, linear between the coarse nodes
+    Ok(Some((coarse, road, state)))
+}
+
+/// The start on `fine` of the converged contact `state` on the coarser `coarse` (road
+/// `road`): its nodal forces as a force density per radian, linear between the coarse
+/// nodes, lumped at the fine nodes, and `U = T Q` there.
+fn carry_over(
+    coarse: &Prepared,
+    road: &Road,
+    state: &ContactState,
+    fine: &Prepared,
+    tire: &Tire,
+) -> ContactState {
+    let problem = coarse.problem(tire.r);
     let density: Vec<Vector3<f64>> = (0..coarse.grid.len)
         .map(|i| {
             if state.active[i] {
-                problem.forces(&start, i, &state.u[i]).q / coarse.grid.dphi
+                problem.forces(road, i, &state.u[i]).q / coarse.grid.dphi
             } else {
                 Vector3::zeros()
             }
         })
         .collect();
     let (mut nodes, mut q) = (Vec::new(), Vec::new());
-    for j in 0..fine.len {
-        let at = (fine.phi(j) - coarse.grid.phi0) / coarse.grid.dphi;
-        let i = (at.floor() as usize).min(coarse.grid.len - 2);
+    for j in 0..fine.grid.len {
+        let at = (fine.grid.phi(j) - coarse.grid.phi0) / coarse.grid.dphi;
+        let i = (at.floor().max(0.0) as usize).min(coarse.grid.len - 2);
         let t = at - i as f64;
-        let value = (density[i] * (1.0 - t) + density[i + 1] * t) * fine.dphi;
+        let value = (density[i] * (1.0 - t) + density[i + 1] * t) * fine.grid.dphi;
         if value != Vector3::zeros() {
             nodes.push(j);
             q.push(value);
         }
     }
-    let fine_problem = prepared.problem(tire.r);
+    let fine_problem = fine.problem(tire.r);
     let u = fine_problem.displacements(&nodes, &q);
-    let active = fine_problem.active_set(&start, &u);
-    Ok(Some((
-        start,
-        ContactState { u, active },
-        coarse.kernel.omega.abs(),
-    )))
+    let active = fine_problem.active_set(road, &u);
+    ContactState { u, active }
 }

@@ -113,10 +113,30 @@ impl Prepared {
     /// Build grid, kernel (modes `n_min..=n_max`) and uniform tread for the spin speed
     /// `omega >= 0` (rad/s) turning in the direction of `opts.machine`.
     pub fn new(tire: &Tire, omega: f64, n_min: usize, opts: &ContactOptions) -> Result<Prepared> {
+        let (grid, tread) = Self::layout(tire, opts)?;
+        Self::with_layout(tire, omega, n_min, opts, grid, tread)
+    }
+
+    /// Validate the tire and options and lay out the grid and the uniform tread (all of
+    /// [`Prepared::new`] but the kernel).
+    pub(crate) fn layout(tire: &Tire, opts: &ContactOptions) -> Result<(Grid, Tread)> {
         tire.validate()?;
         opts.validate()?;
         opts.machine.validate(tire, opts.window)?;
         let grid = Grid::window(opts.window, opts.node_spacing, tire.r)?;
+        let tread = Tread::uniform(tire, &grid, opts.tread_moment);
+        Ok((grid, tread))
+    }
+
+    /// [`Prepared::new`] on a laid-out grid and tread: the kernel for `omega >= 0`.
+    pub(crate) fn with_layout(
+        tire: &Tire,
+        omega: f64,
+        n_min: usize,
+        opts: &ContactOptions,
+        grid: Grid,
+        tread: Tread,
+    ) -> Result<Prepared> {
         let kernel = Kernel::build(
             tire,
             opts.machine.direction.sign() * omega,
@@ -124,7 +144,6 @@ impl Prepared {
             n_min,
             opts.n_max,
         )?;
-        let tread = Tread::uniform(tire, &grid, opts.tread_moment);
         Ok(Prepared {
             grid,
             kernel,

@@ -260,13 +260,7 @@ impl<'a> ContactProblem<'a> {
 
     /// `U = T Q` for loads on the listed nodes.
     pub(super) fn displacements(&self, nodes: &[usize], q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        (0..self.grid.len)
-            .map(|j| {
-                nodes.iter().zip(q).fold(Vector3::zeros(), |acc, (&k, qk)| {
-                    acc + self.kernel.block(j, k) * qk
-                })
-            })
-            .collect()
+        self.kernel.displacements(nodes, q)
     }
 
     /// Solve `U = T Q(U)` from the iterate in `state` (a warm start, or
