@@ -15,15 +15,18 @@
 //! `f32::mul_add` are exactly rounded on every target; the LU uses no fused operations
 //! at all), so results are bit-identical on every x86-64 CPU.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
-/// LU factorisations since the process started (every [`Lu`] built, all threads): the
-/// benchmarks' count of factorisations per call.
-static FACTORISATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// [`Lu`] factorisations on this thread: their number and the sum of `n^3`.
+    static FACTORISED: Cell<(usize, f64)> = const { Cell::new((0, 0.0)) };
+}
 
-/// The number of [`Lu`] factorisations since the process started (all threads).
-pub fn factorisations() -> usize {
-    FACTORISATIONS.load(Ordering::Relaxed)
+/// The [`Lu`] factorisations done on this thread so far: their number and their work,
+/// the sum of `n^3` over them (the count per call of the benchmarks and of the tests
+/// that a solve factorises only what it must).
+pub fn factorisations() -> (usize, f64) {
+    FACTORISED.with(Cell::get)
 }
 
 /// A row-major matrix stored in f32, each row padded with zeros to `stride` columns
@@ -250,7 +253,10 @@ impl Lu {
     }
 
     fn of_rows(n: usize, mut lu: Vec<f64>) -> Lu {
-        FACTORISATIONS.fetch_add(1, Ordering::Relaxed);
+        FACTORISED.with(|f| {
+            let (count, work) = f.get();
+            f.set((count + 1, work + (n as f64).powi(3)));
+        });
         let mut piv = vec![0; n];
         let singular = factorise(n, &mut lu, &mut piv);
         Lu {

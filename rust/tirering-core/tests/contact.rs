@@ -4,7 +4,10 @@ use approx::assert_relative_eq;
 use tirering_core::Tire;
 use tirering_core::contact::{
     ContactOptions, ContactSolution, Control, Method, RollingRadius, Speed, solve_contact,
+    solve_contact_nested,
 };
+use tirering_core::linalg::factorisations;
+use tirering_core::setup::Setup;
 
 fn solve(tire: &Tire, control: Control, speed: Speed) -> ContactSolution {
     solve_contact(
@@ -266,4 +269,52 @@ fn band_displacements_stay_t_q_over_twenty_revolutions() {
         per_step < 1.3,
         "{per_step} evaluations per step over {revolutions} revolutions"
     );
+}
+
+#[test]
+fn coarse_started_solve_equals_the_nested_drivers_on_other_grids() {
+    // 1 mm: two coarser levels (4 mm, 8 mm); 3 mm: one (6 mm); 5 mm: none (the
+    // undeformed start)
+    let t = Tire::paper_205_55r16();
+    for spacing in [1e-3, 3e-3, 5e-3] {
+        let opts = ContactOptions {
+            node_spacing: spacing,
+            ..ContactOptions::default()
+        };
+        for (load, speed) in [(1500.0, 30.0), (5000.0, 160.0)] {
+            let v = Speed::Linear(speed / 3.6);
+            let fast = solve_contact(&t, Control::Load(load), RollingRadius::Solve, v, &opts);
+            let nested =
+                solve_contact_nested(&t, Control::Load(load), RollingRadius::Solve, v, &opts);
+            let (fast, nested) = (fast.unwrap(), nested.unwrap());
+            assert!((fast.fz - load).abs() < 1e-8 * load, "{spacing} {load}");
+            assert!((fast.fx - nested.fx).abs() < 1e-7 * nested.fx.abs() + 1e-6);
+            assert!((fast.loaded_radius - nested.loaded_radius).abs() < 1e-11);
+            assert!((fast.effective_radius - nested.effective_radius).abs() < 1e-11);
+            assert!((fast.contact_length - nested.contact_length).abs() < 1e-10);
+            assert_eq!(fast.active, nested.active, "{spacing} {load}");
+        }
+    }
+}
+
+#[test]
+fn solves_factorise_about_once_at_the_size_of_the_final_contact() {
+    // From the undeformed ring the first factorisations are of every node the road
+    // reaches (~twice the contact) while the active set shrinks: at 4 kN, 120 km/h
+    // 311, 233, 188 and 170 unknowns, 11 times the work of one of 170. The coarse start
+    // leaves one factorisation at the final size (plus the coarse grid's, 1/64 each);
+    // the coupled setup adds one for its sensitivities.
+    let t = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    let (count0, work0) = factorisations();
+    let s = solve(&t, Control::Load(4000.0), Speed::Linear(120.0 / 3.6));
+    let (count1, work1) = factorisations();
+    let m = (3 * s.active.iter().filter(|&&a| a).count() + 2) as f64;
+    let fine = (work1 - work0) / m.powi(3);
+    assert!(fine > 0.99 && fine < 1.2, "{fine} ({} LU)", count1 - count0);
+    let setup = Setup::new(&t, 4000.0, 120.0 / 3.6, &opts).unwrap();
+    let (_, work2) = factorisations();
+    let m = (3 * setup.state.active.iter().filter(|&&a| a).count() + 3) as f64;
+    let fine = (work2 - work1) / m.powi(3);
+    assert!(fine > 1.9 && fine < 2.3, "{fine}");
 }
