@@ -123,6 +123,9 @@ impl MatF32 {
     }
 }
 
+/// [`gemv_span_f32_generic`] in AVX2 registers: each row's sixteen lanes are two
+/// registers of eight, the lanes combined in the same order as the portable code
+/// (`f32::mul_add` is the fused operation `vfmadd` is), so both give the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn gemv_span_f32_avx2(
@@ -133,11 +136,64 @@ unsafe fn gemv_span_f32_avx2(
     x: &[f32],
     y: &mut [f64],
 ) {
-    gemv_span_f32_generic(a, stride, c0, c1, x, y)
+    use std::arch::x86_64::*;
+    let rows = y.len();
+    assert!(a.len() >= rows * stride && x.len() >= c1 && c1 <= stride);
+    let blocks = (c1 - c0) / LANES_F32;
+    // half[l] = acc[l] + acc[l + 8]; then ((h0 + h4) + (h1 + h5)) + ((h2 + h6) + (h3 + h7))
+    let reduce = |lo: __m256, hi: __m256| -> f64 {
+        let h = _mm256_add_ps(lo, hi);
+        let s = _mm_add_ps(_mm256_castps256_ps128(h), _mm256_extractf128_ps::<1>(h));
+        let mut t = [0.0_f32; 4];
+        // SAFETY: t holds four f32.
+        unsafe { _mm_storeu_ps(t.as_mut_ptr(), s) };
+        ((t[0] + t[1]) + (t[2] + t[3])) as f64
+    };
+    let xp = x.as_ptr().wrapping_add(c0);
+    let mut i = 0;
+    while i + ROWS_F32 <= rows {
+        let base = a.as_ptr().wrapping_add(i * stride + c0);
+        let mut acc = [_mm256_setzero_ps(); 2 * ROWS_F32];
+        for b in 0..blocks {
+            let o = b * LANES_F32;
+            // SAFETY: o + 16 <= c1 - c0, within x and within each of the four rows.
+            unsafe {
+                let v0 = _mm256_loadu_ps(xp.add(o));
+                let v1 = _mm256_loadu_ps(xp.add(o + 8));
+                for k in 0..ROWS_F32 {
+                    let r = base.add(k * stride + o);
+                    acc[2 * k] = _mm256_fmadd_ps(_mm256_loadu_ps(r), v0, acc[2 * k]);
+                    acc[2 * k + 1] = _mm256_fmadd_ps(_mm256_loadu_ps(r.add(8)), v1, acc[2 * k + 1]);
+                }
+            }
+        }
+        for k in 0..ROWS_F32 {
+            y[i + k] = reduce(acc[2 * k], acc[2 * k + 1]);
+        }
+        i += ROWS_F32;
+    }
+    while i < rows {
+        let base = a.as_ptr().wrapping_add(i * stride + c0);
+        let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+        for b in 0..blocks {
+            let o = b * LANES_F32;
+            // SAFETY: as above, for one row.
+            unsafe {
+                lo = _mm256_fmadd_ps(_mm256_loadu_ps(base.add(o)), _mm256_loadu_ps(xp.add(o)), lo);
+                hi = _mm256_fmadd_ps(
+                    _mm256_loadu_ps(base.add(o + 8)),
+                    _mm256_loadu_ps(xp.add(o + 8)),
+                    hi,
+                );
+            }
+        }
+        y[i] = reduce(lo, hi);
+        i += 1;
+    }
 }
 
 const LANES_F32: usize = 16;
-/// Rows per pass of [`gemv_span_f32_generic`]: four rows share each load of `x`, and
+/// Rows per pass of [`gemv_span_f32_avx2`]: four rows share each load of `x`, and
 /// their eight accumulator registers hide the latency of the fused operations.
 const ROWS_F32: usize = 4;
 
@@ -154,38 +210,27 @@ fn reduce_f32(acc: &[f32; LANES_F32]) -> f64 {
 #[inline(always)]
 fn gemv_span_f32_generic(a: &[f32], stride: usize, c0: usize, c1: usize, x: &[f32], y: &mut [f64]) {
     let xs = &x[c0..c1];
-    let mut yc = y.chunks_exact_mut(ROWS_F32);
-    let mut ac = a.chunks_exact(ROWS_F32 * stride);
-    for (y4, a4) in (&mut yc).zip(&mut ac) {
-        let mut acc = [[0.0_f32; LANES_F32]; ROWS_F32];
-        for (b, v) in xs.chunks_exact(LANES_F32).enumerate() {
-            let at = c0 + b * LANES_F32;
-            for (k, acc) in acc.iter_mut().enumerate() {
-                let r = &a4[k * stride + at..k * stride + at + LANES_F32];
-                for l in 0..LANES_F32 {
-                    acc[l] = r[l].mul_add(v[l], acc[l]);
-                }
-            }
-        }
-        for (yi, acc) in y4.iter_mut().zip(&acc) {
-            *yi = reduce_f32(acc);
-        }
-    }
-    for (yi, row) in yc
-        .into_remainder()
-        .iter_mut()
-        .zip(ac.remainder().chunks_exact(stride))
-    {
+    for (yi, row) in y.iter_mut().zip(a.chunks_exact(stride)) {
         let mut acc = [0.0_f32; LANES_F32];
         for (r, v) in row[c0..c1]
             .chunks_exact(LANES_F32)
             .zip(xs.chunks_exact(LANES_F32))
         {
-            for l in 0..LANES_F32 {
-                acc[l] = r[l].mul_add(v[l], acc[l]);
-            }
+            fma_lanes(&mut acc, r, v);
         }
         *yi = reduce_f32(&acc);
+    }
+}
+
+/// `acc += r * v` lane by lane (fused), on one block of sixteen.
+#[inline(always)]
+fn fma_lanes(acc: &mut [f32; LANES_F32], r: &[f32], v: &[f32]) {
+    let (r, v): (&[f32; LANES_F32], &[f32; LANES_F32]) = (
+        r.try_into().expect("a block"),
+        v.try_into().expect("a block"),
+    );
+    for l in 0..LANES_F32 {
+        acc[l] = r[l].mul_add(v[l], acc[l]);
     }
 }
 

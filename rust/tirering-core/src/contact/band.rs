@@ -49,6 +49,8 @@ pub struct BandSolver {
     /// approximate Jacobian (the residual stays in f64, so it converges to the
     /// solution whatever the rounding of K).
     k_fast: MatF32,
+    /// `K` in f64, for updating it when nodes enter or leave the active set.
+    k_full: DMatrix<f64>,
     /// The node Jacobians (`H`) and active set K was built with.
     h_jacs: Vec<Matrix3<f64>>,
     j_active: Vec<bool>,
@@ -66,6 +68,9 @@ pub struct BandSolver {
     active: Vec<bool>,
     /// Jacobian refreshes (inversions) so far.
     pub refreshes: usize,
+    /// Nodes that entered or left the chord matrix's active set by a rank-3 update
+    /// of `K` (no inversion) so far.
+    pub set_updates: usize,
     /// Chord iterations so far.
     pub iterations: usize,
     /// Force evaluations of the band so far.
@@ -115,6 +120,7 @@ impl BandSolver {
             u_offset: DVector::zeros(0),
             sin_cos_phi: Vec::new(),
             k_fast: MatF32::default(),
+            k_full: DMatrix::zeros(0, 0),
             h_jacs: Vec::new(),
             j_active: Vec::new(),
             q: DVector::zeros(0),
@@ -127,6 +133,7 @@ impl BandSolver {
             gaps: Vec::new(),
             active: Vec::new(),
             refreshes: 0,
+            set_updates: 0,
             iterations: 0,
             evaluations: 0,
             contraction: None,
@@ -393,11 +400,53 @@ impl BandSolver {
             iterations: self.iterations,
             residual: max_scaled(self.r.as_slice(), radius),
         })?;
-        self.k_fast = MatF32::from_dmatrix(&(&self.t_bb * inv));
+        self.k_full = &self.t_bb * inv;
+        self.k_fast = MatF32::from_dmatrix(&self.k_full);
         self.r32 = vec![0.0; self.k_fast.stride()];
         self.j_active.clone_from(&self.active);
         self.refreshes += 1;
         Ok(())
+    }
+
+    /// Move the chord matrix to the active set of the last evaluation when only a few
+    /// nodes entered or left it (the usual change: one node at an edge of the contact):
+    /// node c's block of `H` changes by `D` (its Jacobian at the iterate entering, minus
+    /// the one K holds leaving), `J' = J - E_c D T_c` with `T_c` its rows of `T`, and by
+    /// the Woodbury identity `K' = T J'^-1 = K + K_{:,c} D (I - K_cc D)^-1 K_{c,:}`:
+    /// a rank-3 update of K in f64, O(n^2) instead of an inversion. The other nodes keep
+    /// their blocks of `H` (a chord matrix; a slow contraction refreshes them all).
+    /// Returns false, K untouched, when more nodes changed or a 3x3 factor is singular.
+    fn update_set(&mut self, problem: &ContactProblem, road: &Road) -> bool {
+        const MAX_CHANGED: usize = 3;
+        let changed: Vec<usize> = (0..self.active.len())
+            .filter(|&i| self.active[i] != self.j_active[i])
+            .collect();
+        if changed.is_empty() || changed.len() > MAX_CHANGED {
+            return false;
+        }
+        for &c in &changed {
+            let new_jac = if self.active[c] {
+                let u = self.u.fixed_rows::<3>(3 * c).into_owned();
+                problem
+                    .forces_at(road, self.lo + c, self.sin_cos_phi[c], &u, true)
+                    .jac
+            } else {
+                Matrix3::zeros()
+            };
+            let d = new_jac - self.h_jacs[c];
+            let k_cc: Matrix3<f64> = self.k_full.fixed_view::<3, 3>(3 * c, 3 * c).into_owned();
+            let Some(s_inv) = (Matrix3::identity() - k_cc * d).try_inverse() else {
+                return false;
+            };
+            let left = self.k_full.columns(3 * c, 3) * (d * s_inv);
+            let right = self.k_full.rows(3 * c, 3).into_owned();
+            self.k_full.gemm(1.0, &left, &right, 1.0);
+            self.h_jacs[c] = new_jac;
+            self.j_active[c] = self.active[c];
+            self.set_updates += 1;
+        }
+        self.k_fast = MatF32::from_dmatrix(&self.k_full);
+        true
     }
 
     /// The chord correction: `du = K r` in f32 arithmetic over the columns where `r`
@@ -530,7 +579,9 @@ impl BandSolver {
                     residual: last_du,
                 });
             }
-            if self.k_fast.is_empty() || self.active != self.j_active {
+            if self.k_fast.is_empty()
+                || (self.active != self.j_active && !self.update_set(problem, road))
+            {
                 self.refresh(problem, road)?;
             }
             self.correction();
