@@ -167,15 +167,20 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    #[test]
-    fn undamped_free_vibration_conserves_energy() {
+    /// The paper tire's belt without damping or unbalance.
+    fn undamped_ring() -> RigidRing {
         let t = Tire {
             zeta_bx: 0.0,
             zeta_bz: 0.0,
             zeta_bt: 0.0,
             ..Tire::paper_205_55r16()
         };
-        let ring = RigidRing::new(&t, 0.0, 0.33);
+        RigidRing::new(&t, 0.0, 0.33)
+    }
+
+    #[test]
+    fn undamped_free_vibration_conserves_energy() {
+        let ring = undamped_ring();
         let nm = Newmark::new(ring, Matrix3::zeros(), 1e-4).unwrap();
         let mut s = nm.initial(
             Vector3::new(1e-3, -2e-3, 0.01),
@@ -193,13 +198,7 @@ mod tests {
     fn transition_of_the_undamped_ring_is_the_newmark_rotation() {
         // average-acceleration Newmark turns the undamped oscillator's phase by
         // 2 atan(w dt / 2) per step and keeps its amplitude: a closed form of the map
-        let t = Tire {
-            zeta_bx: 0.0,
-            zeta_bz: 0.0,
-            zeta_bt: 0.0,
-            ..Tire::paper_205_55r16()
-        };
-        let ring = RigidRing::new(&t, 0.0, 0.33);
+        let ring = undamped_ring();
         let (dt, steps) = (1.5e-4, 616);
         let phi = Newmark::new(ring, Matrix3::zeros(), dt)
             .unwrap()
