@@ -75,9 +75,9 @@ pub struct BandSolver {
     pub iterations: usize,
     /// Force evaluations of the band so far.
     pub evaluations: usize,
-    /// Last measured contraction of the chord iteration (ratio of two successive
-    /// corrections), `None` until measured.
-    contraction: Option<f64>,
+    /// The last measured contractions of the chord iteration (ratios of two
+    /// successive corrections within a step), newest last; empty until measured.
+    contractions: Vec<f64>,
     /// Steps accepted on the contraction estimate since it was last measured.
     since_measured: usize,
     /// Corrections since `u` was last set from `q`, and the sum of their sizes (m).
@@ -85,9 +85,14 @@ pub struct BandSolver {
     drift: f64,
 }
 
-/// Floor of the contraction estimate (measured: ~0.003 typical, 0.01 at the 99th
-/// percentile for the paper's tire at 120 km/h).
-const CONTRACTION_FLOOR: f64 = 0.05;
+/// Floor of the contraction estimate, the largest of the last [`CONTRACTIONS_KEPT`]
+/// measured (for the paper's tire measured 0.002 typical, 0.009 at most at 120 and
+/// 200 km/h; 0.013-0.014 at 10 km/h, where the measured value is the estimate).
+/// Accepting a step when the estimate times its last correction is below `tol / 2`
+/// keeps its iterate's error below the standalone criterion's (the iterate before a
+/// correction below `tol`).
+const CONTRACTION_FLOOR: f64 = 0.01;
+const CONTRACTIONS_KEPT: usize = 4;
 /// Measure the contraction again at least every this many steps.
 const MEASURE_EVERY: usize = 8;
 /// Set `u = T q` again after this many steps, or once the corrections since add up
@@ -136,7 +141,7 @@ impl BandSolver {
             set_updates: 0,
             iterations: 0,
             evaluations: 0,
-            contraction: None,
+            contractions: Vec::new(),
             since_measured: 0,
             since_sync: 0,
             drift: 0.0,
@@ -592,7 +597,10 @@ impl BandSolver {
                 m = max_scaled(self.du.as_slice(), radius);
             }
             if same_set && last_du.is_finite() && last_du > 0.0 {
-                self.contraction = Some(m / last_du);
+                if self.contractions.len() == CONTRACTIONS_KEPT {
+                    self.contractions.remove(0);
+                }
+                self.contractions.push(m / last_du);
                 self.since_measured = 0;
             }
             self.q -= &self.dq;
@@ -610,7 +618,7 @@ impl BandSolver {
                 // residual that next correction would remove). Accept it when the
                 // contact condition there proposes the same set, without paying for
                 // another evaluation. (At low speed the predictor alone is within
-                // tolerance; at high speed the contraction, ~0.003, makes one
+                // tolerance; at high speed the contraction, ~0.002, makes one
                 // correction enough: one evaluation per step either way.)
                 let below = m < tol;
                 let estimated = !below && self.contraction_says_converged(m, tol);
@@ -629,13 +637,17 @@ impl BandSolver {
         }
     }
 
-    /// Whether the measured contraction (measured within the last few steps, floored)
-    /// puts the correction after one of size `last` below `tol / 2`.
+    /// Whether the contraction estimate (the largest of the last few measured, the
+    /// newest within the last few steps; floored) puts the correction after one of
+    /// size `last` below `tol / 2`.
     fn contraction_says_converged(&self, last: f64, tol: f64) -> bool {
+        let estimate = self
+            .contractions
+            .iter()
+            .fold(CONTRACTION_FLOOR, |a, &c| a.max(c));
         self.since_measured < MEASURE_EVERY
-            && self
-                .contraction
-                .is_some_and(|c| c.max(CONTRACTION_FLOOR) * last < 0.5 * tol)
+            && !self.contractions.is_empty()
+            && estimate * last < 0.5 * tol
     }
 }
 
