@@ -315,6 +315,28 @@ def test_the_shooting_jump_is_exact_for_the_linear_belt(tire):
     assert plain.shooting_jumps == 0 and plain.revolutions > r.revolutions + 2
 
 
+def _complex_harmonics(r, name):
+    h = r.harmonics(name)
+    return h.amplitude.to_numpy() * np.exp(-1j * h.phase.to_numpy())
+
+
+def test_shooting_stops_when_a_jump_does_not_converge_the_orbit(tire):
+    # near lift-off (5.5 mm run-out at 1200 N: nodes leave and rejoin the contact every
+    # revolution) the linearised one-revolution map is poor: a Newton jump shrinks the
+    # transient by about 1x instead of the 12-400x of a good map, so shooting stops after
+    # such a jump and the transient decays by itself (without that rule: 19 jumps over
+    # 39 revolutions, none of them compared across a jump)
+    kw = {"runout": tr.Runout.harmonic(5.5e-3)}
+    r = tr.simulate(tire, 120.0, 1200.0, **kw)
+    assert r.shooting_jumps <= 2 and r.revolutions <= 20
+    # and the answer is that of a run to a 100x tighter criterion
+    ref = tr.simulate(tire, 120.0, 1200.0, steady_tol=1e-6, **kw)
+    for name, lever in (("fz", 1.0), ("fx", 1.0), ("my", tire.R)):
+        a, b = _complex_harmonics(r, name), _complex_harmonics(ref, name)
+        scale = np.abs(_complex_harmonics(ref, "fz")).max()
+        assert np.abs(a - b).max() / lever <= 2e-4 * scale
+
+
 def test_max_revolutions_three(tire):
     kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(Y)}
     # at low speed the periodic start is steady at once: 3 revolutions, no jump

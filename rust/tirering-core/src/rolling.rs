@@ -282,8 +282,12 @@ impl<'a> Shooting<'a> {
     /// - the transient it removes is not negligible (its harmonics above 5 % of
     ///   `allowed`; at low speed the belt forgets its start within a revolution and
     ///   `x* ~ x1`), and
-    /// - that transient is smaller than the one the previous jump removed (the Newton
-    ///   iteration converges; otherwise the transient is left to decay).
+    /// - that transient is at most a fifth of the one the previous jump removed (the
+    ///   Newton iteration converges). Otherwise shooting stops for the run and the
+    ///   transient is left to decay: where the linearised `Phi` is poor (nodes leaving
+    ///   the contact near lift-off: each jump shrank the transient by only 0.6-1.4x)
+    ///   every jump would cost a revolution, none being compared across a jump, for
+    ///   less than the plain decay gives.
     fn correction(
         &mut self,
         x0: (Vector3<f64>, Vector3<f64>),
@@ -305,7 +309,14 @@ impl<'a> Shooting<'a> {
         let v = x0.1 + d.fixed_rows::<3>(3);
         let next = self.transient(x1.0 - q, x1.1 - v);
         let removed = self.harmonic_size(&next, nh, radius);
-        if !(removed.is_finite() && removed > 0.05 * allowed && removed < self.last_removed) {
+        if !removed.is_finite() || removed > 0.2 * self.last_removed {
+            // the last jump did not converge the orbit (a Newton step on a good Phi
+            // shrinks the transient 12-400x per jump on the paper tire): Phi is poor
+            // here, so no more jumps; the transient decays by itself
+            self.lu = None;
+            return None;
+        }
+        if removed <= 0.05 * allowed {
             return None;
         }
         let last = self.transient(x0.0 - q, x0.1 - v);

@@ -158,6 +158,11 @@ proptest! {
     /// band's state keeps its active set, converges at once and gives the band's force
     /// (no drift of the f32 factors, however long the run).
     ///
+    /// A trailing-edge node can be left by the cycle guard in the set its gap
+    /// disputes (by nanometres); Newton, whose start set follows the gaps, then cycles
+    /// for a few iterations back to the band's set (measured: 6 iterations, forces
+    /// equal to 3e-10).
+    ///
     /// (From another start Newton may find a second solution: a trailing-edge node can
     /// be bistable, in or out of contact with both states consistent — measured 18 N
     /// of Fx apart with 0.7 mm of x_b on the LSU drum in reverse.)
@@ -170,46 +175,101 @@ proptest! {
         drum in any::<bool>(),
         reverse in any::<bool>(),
     ) {
-        let tire = Tire::paper_205_55r16();
-        let setup = Setup::new(&tire, load, kmh / 3.6, &options(drum, reverse)).unwrap();
-        let road_at = |q: &Vector3<f64>| {
-            Road::at_belt(
-                setup.loaded_radius,
-                setup.effective_radius,
-                q,
-                tire.r,
-                setup.prepared.machine.drum_radius,
+        band_matches_newton(kmh, load, amplitude, steps, drum, reverse)?;
+    }
+}
+
+/// The check of `band_solver_equals_newton_on_the_same_state` on one belt path.
+fn band_matches_newton(
+    kmh: f64,
+    load: f64,
+    amplitude: (f64, f64, f64),
+    steps: usize,
+    drum: bool,
+    reverse: bool,
+) -> Result<(), TestCaseError> {
+    let tire = Tire::paper_205_55r16();
+    let setup = Setup::new(&tire, load, kmh / 3.6, &options(drum, reverse)).unwrap();
+    let road_at = |q: &Vector3<f64>| {
+        Road::at_belt(
+            setup.loaded_radius,
+            setup.effective_radius,
+            q,
+            tire.r,
+            setup.prepared.machine.drum_radius,
+        )
+    };
+    let problem = setup.prepared.problem(tire.r);
+    let mut band = BandSolver::new(&problem, &road_at(&setup.q0), &setup.state).unwrap();
+    let (ax, az, at) = amplitude;
+    for i in 0..=steps {
+        let s = i as f64 / steps as f64;
+        let w = std::f64::consts::TAU * s;
+        // the belt moving about its static state: x_b, z_b (m), theta_b (rad)
+        let q =
+            setup.q0 + Vector3::new(ax * (3.0 * w).sin(), az * w.sin() * (2.0 * w).cos(), at * s);
+        let road = road_at(&q);
+        let fb = band
+            .solve(
+                &problem,
+                &road,
+                setup.options.tol,
+                setup.options.max_iterations,
             )
-        };
-        let problem = setup.prepared.problem(tire.r);
-        let mut band = BandSolver::new(&problem, &road_at(&setup.q0), &setup.state).unwrap();
-        let (ax, az, at) = amplitude;
-        for i in 0..=steps {
-            let s = i as f64 / steps as f64;
-            let w = std::f64::consts::TAU * s;
-            // the belt moving about its static state: x_b, z_b (m), theta_b (rad)
-            let q = setup.q0
-                + Vector3::new(ax * (3.0 * w).sin(), az * w.sin() * (2.0 * w).cos(), at * s);
-            let road = road_at(&q);
-            let fb = band
-                .solve(&problem, &road, setup.options.tol, setup.options.max_iterations)
-                .unwrap();
-            if i % 25 == 0 || i == steps {
-                let mut state = band.state(&problem);
-                let band_set = state.active.clone();
-                let (fnewton, iterations) = newton_force(&setup, &road, &mut state);
-                prop_assert_eq!(&state.active, &band_set, "step {}", i);
-                prop_assert!(iterations <= 2, "step {i}: {iterations} Newton iterations");
-                let scale = fnewton[1].abs();
-                prop_assert!(scale > 0.5 * load);
-                for c in 0..3 {
-                    let lever = if c == 2 { tire.r } else { 1.0 };
-                    prop_assert!(
-                        (fb[c] - fnewton[c]).abs() <= 1e-7 * scale * lever,
-                        "step {i} component {c}: band {} vs Newton {}", fb[c], fnewton[c]
-                    );
-                }
+            .unwrap();
+        if i % 25 == 0 || i == steps {
+            let mut state = band.state(&problem);
+            let band_set = state.active.clone();
+            // nodes the contact condition would put in the other set at the band's
+            // iterate: an edge node left there by the cycle guard (neither state
+            // consistent), its gap within a micron of zero
+            let disputed: Vec<usize> = (0..problem.grid.len)
+                .filter(|&j| (problem.gap(&road, j, &state.u[j]) < 0.0) != band_set[j])
+                .collect();
+            for &j in &disputed {
+                let gap = problem.gap(&road, j, &state.u[j]);
+                let at_edge = j > 0 && j + 1 < band_set.len() && band_set[j - 1] != band_set[j + 1];
+                prop_assert!(
+                    at_edge && gap.abs() < 1e-6,
+                    "step {i} node {j}: gap {gap:e}"
+                );
+            }
+            let (fnewton, iterations) = newton_force(&setup, &road, &mut state);
+            prop_assert_eq!(&state.active, &band_set, "step {}", i);
+            // from the band's own set Newton converges at once; from a disputed
+            // node's other state it cycles back to the band's set
+            prop_assert!(
+                iterations <= 2 || !disputed.is_empty(),
+                "step {i}: {iterations} Newton iterations"
+            );
+            let scale = fnewton[1].abs();
+            prop_assert!(scale > 0.5 * load);
+            for c in 0..3 {
+                let lever = if c == 2 { tire.r } else { 1.0 };
+                prop_assert!(
+                    (fb[c] - fnewton[c]).abs() <= 1e-7 * scale * lever,
+                    "step {i} component {c}: band {} vs Newton {}",
+                    fb[c],
+                    fnewton[c]
+                );
             }
         }
     }
+    Ok(())
+}
+
+/// The case proptest found with a disputed trailing-edge node: at step 150 node 90 is
+/// clear in the band's set with a 62 nm penetration, and Newton from the gaps' set
+/// cycles for 6 iterations back to it.
+#[test]
+fn band_state_with_a_disputed_edge_node_is_a_newton_solution() {
+    band_matches_newton(
+        139.216,
+        3500.37,
+        (6.66e-4, 3.94e-5, 1.735e-3),
+        265,
+        false,
+        false,
+    )
+    .unwrap();
 }
