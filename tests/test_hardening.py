@@ -112,15 +112,18 @@ def test_convergence_error_residual_is_finite(tire):
     assert runs[0]["kind"] == "NoConvergence" and runs[0]["parameter"] is None
 
 
-def test_bottoming_load_names_the_largest_load_the_tread_carries(tire):
+@pytest.mark.parametrize("load", [1e6, 3e4])
+def test_bottoming_load_names_the_largest_load_the_tread_carries(tire, load):
     """Defect #6: solve_contact(load=1e6) gave a ConvergenceError after 50 iterations;
     it is a ParameterError naming `load` and the largest load carried, and that load
-    is carried while a little more is not."""
+    is carried while a little more is not. (30 kN was a ConvergenceError: the load
+    control's plain Newton cycled at 8.4 kN on its way.)"""
     with pytest.raises(tr.ParameterError) as info:
-        tr.solve_contact(tire, 1e6)
+        tr.solve_contact(tire, load)
     e = info.value
     # the paper tire's contact reaches the +/-0.4 rad window before the tread bottoms out
-    assert e.parameter == "load" and e.value == 1e6 and e.reason in {"bottom_out", "window_edge"}
+    assert e.parameter == "load" and e.value == load
+    assert e.reason in {"bottom_out", "window_edge"}
     match = re.search(r"load <= ([0-9.]+) N, the largest load carried", e.allowed)
     assert match, e.allowed
     largest = float(match.group(1))

@@ -318,3 +318,54 @@ fn solves_factorise_about_once_at_the_size_of_the_final_contact() {
     let fine = (work2 - work1) / m.powi(3);
     assert!(fine > 1.9 && fine < 2.3, "{fine}");
 }
+
+#[test]
+fn heavy_loads_stay_on_the_bordered_path() {
+    // From ~6.1 kN on, the road's overlap with the undeformed ring covers the whole
+    // window: the first iterate reaches the window's end nodes, which the bordered
+    // solve used to take for the window edge and hand over to the nested drivers
+    // (40-200x the time). It now keeps the end nodes out of the set on the way and
+    // fails only for a converged contact that reaches them. The answers are the nested
+    // drivers', at about one factorisation of the final size; an unreachable load is
+    // still the window edge's ParameterError.
+    let t = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    for (load, speed) in [(6500.0, 120.0), (9000.0, 0.0), (15000.0, 60.0)] {
+        let v = if speed > 0.0 {
+            Speed::Linear(speed / 3.6)
+        } else {
+            Speed::Omega(0.0)
+        };
+        let (_, work0) = factorisations();
+        let fast = solve(&t, Control::Load(load), v);
+        let (_, work1) = factorisations();
+        let m = (3 * fast.active.iter().filter(|&&a| a).count() + 2) as f64;
+        let fine = (work1 - work0) / m.powi(3);
+        assert!(
+            fine < 1.5,
+            "{load} N: {fine} factorisations of the final size"
+        );
+        let nested =
+            solve_contact_nested(&t, Control::Load(load), RollingRadius::Solve, v, &opts).unwrap();
+        assert!((fast.fz - load).abs() < 1e-8 * load);
+        assert!((fast.fz - nested.fz).abs() < 1e-9 * load);
+        assert!((fast.fx - nested.fx).abs() < 1e-7 * nested.fx.abs() + 1e-6);
+        assert!((fast.loaded_radius - nested.loaded_radius).abs() < 1e-11);
+        assert!((fast.effective_radius - nested.effective_radius).abs() < 1e-11);
+        assert_eq!(fast.active, nested.active, "{load} N");
+    }
+    // 30 kN: the contact would have to leave the window (the nested load control's
+    // plain Newton cycled at 8.4 kN on its way and made this a ConvergenceError)
+    let err = solve_contact(
+        &t,
+        Control::Load(30000.0),
+        RollingRadius::Solve,
+        Speed::Omega(0.0),
+        &opts,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, tirering_core::Error::WindowEdge { name, .. } if name == "load"),
+        "{err:?}"
+    );
+}

@@ -387,14 +387,25 @@ impl<'a> ContactProblem<'a> {
             let nodes: Vec<usize> = (0..n).filter(|&j| c.active[j]).collect();
             state.u = self.displacements(&nodes, &c.q);
         }
-        let mut active = self.active_set(road, &state.u);
+        // The window's end nodes are kept out of the set: the R_e condition needs a
+        // clear node before the entry. An iterate may reach them on its way (from the
+        // undeformed ring the road's overlap is far wider than the loaded contact: the
+        // whole window from ~6.1 kN on the paper tire); only a converged contact that
+        // still reaches them is a failure (the window edge, named by the nested drivers).
+        let within = |mut set: Vec<bool>| {
+            let reached = set[0] || set[n - 1];
+            set[0] = false;
+            set[n - 1] = false;
+            (set, reached)
+        };
+        let mut active = within(self.active_set(road, &state.u)).0;
         let mut guard = ActiveSetGuard::new(&active);
         let mut last_du = f64::INFINITY;
         let mut factorisations = 0;
         for iteration in 1..=max_iterations {
             let nodes: Vec<usize> = (0..n).filter(|&j| active[j]).collect();
             let na = nodes.len();
-            if na == 0 || nodes[0] == 0 || nodes[na - 1] == n - 1 {
+            if na == 0 {
                 return Err(BorderedFailure);
             }
             let lin: Vec<NodeLinearisation> = nodes
@@ -525,10 +536,12 @@ impl<'a> ContactProblem<'a> {
                 *cache = None;
             }
             last_du = du;
-            let update = guard.update(&active, self.active_set(road, &state.u), |j| {
-                self.gap(road, j, &state.u[j]).abs()
-            });
+            let (proposed, reached) = within(self.active_set(road, &state.u));
+            let update = guard.update(&active, proposed, |j| self.gap(road, j, &state.u[j]).abs());
             if update.held && du < tol && settled {
+                if reached {
+                    return Err(BorderedFailure);
+                }
                 state.active = active;
                 return Ok(BorderedReport {
                     iterations: iteration,

@@ -234,6 +234,52 @@ impl<'a> Driver<'a> {
         Ok(())
     }
 
+    /// [`Driver::at_radius`] by one bordered solve (R_e an unknown beside the forces
+    /// when it is solved); `None` when it does not converge.
+    fn at_radius_bordered(
+        &mut self,
+        problem: &ContactProblem,
+        distance: f64,
+        rolling: RollingRadius,
+        re_guess: f64,
+        state: &mut ContactState,
+    ) -> Option<std::result::Result<Road, EvalFailure>> {
+        let mut road = Road {
+            distance,
+            effective_radius: match rolling {
+                RollingRadius::Given(re) => re,
+                RollingRadius::Solve => re_guess,
+            },
+            shift: self.shift,
+            drum_radius: problem.machine.drum_radius,
+        };
+        let free = super::bordered::Free {
+            load: None,
+            rolling_radius: rolling == RollingRadius::Solve,
+            belt: None,
+        };
+        let report = problem
+            .solve_bordered(
+                &mut road,
+                state,
+                free,
+                self.opts.tol,
+                self.opts.max_iterations,
+                &mut None,
+            )
+            .ok()?;
+        self.total_iterations += report.iterations;
+        self.last_iterations = report.iterations;
+        self.last_residual = problem.residual(&road, state);
+        Some(if problem.edges(&road, state).is_none() {
+            Err(EvalFailure::Edge)
+        } else if problem.bottomed(&road, state) {
+            Err(EvalFailure::BottomOut)
+        } else {
+            Ok(road)
+        })
+    }
+
     /// Solve at a loaded radius, with R_e solved or given; returns the road used.
     fn at_radius(
         &mut self,
@@ -607,7 +653,22 @@ fn load_control(
         delta = delta.min(max_delta);
         let rl = free - delta;
         let mut trial = state.clone();
-        match driver.at_radius(problem, rl, rolling, re_guess, &mut trial) {
+        let mut evaluated = driver.at_radius(problem, rl, rolling, re_guess, &mut trial);
+        if let Err(EvalFailure::Fatal(Error::NoConvergence { .. }) | EvalFailure::Edge) = evaluated
+        {
+            // The plain Newton's active set can cycle, or settle on a contact at the
+            // window edge, where the bordered solve (R_e beside the forces) converges to
+            // one inside it: measured at 8.4 kN, at rest (which left 30 kN a
+            // ConvergenceError instead of the window edge's ParameterError) and at
+            // 60 km/h (15 kN refused as beyond the "largest load" 8.4 kN).
+            trial = ContactState::undeformed(problem.grid.len);
+            if let Some(retried) =
+                driver.at_radius_bordered(problem, rl, rolling, re_guess, &mut trial)
+            {
+                evaluated = retried;
+            }
+        }
+        match evaluated {
             Ok(road) => {
                 let fz = fz_of(problem, &road, &trial);
                 re_guess = road.effective_radius;
