@@ -8,7 +8,7 @@ docs/model.md, "Drum road wheel".
 - H1 of the tangential force in both directions vs speed, 15 g at 90 deg from the high
   point of a 0.2 mm first-order run-out, 854 mm drum.
 
-Run: ``python benches/drum_study.py [--out docs]`` (a few minutes; prints Markdown).
+Run: ``python benches/drum_study.py [--out docs]`` (a few seconds; prints Markdown).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 For the paper's tire at 4 kN with a 15 g unbalance at 0 and 90 deg from the high point of
 a 0.2 mm first-order run-out, H1 of Fz and Fx at 20..200 km/h by both methods.
-Run: ``python benches/fast_vs_time.py`` (prints a Markdown table; about a minute).
+Run: ``python benches/fast_vs_time.py`` (prints a Markdown table; a few seconds).
 """
 
 from __future__ import annotations
