@@ -79,6 +79,19 @@ fn benches(c: &mut Criterion) {
             .unwrap()
         })
     });
+    // a heavy load, where the undeformed ring's overlap covers the whole window
+    c.bench_function("solve_contact_load_control_6500N_120kmh", |b| {
+        b.iter(|| {
+            solve_contact(
+                black_box(&tire),
+                Control::Load(6500.0),
+                RollingRadius::Solve,
+                Speed::Linear(120.0 / 3.6),
+                &opts,
+            )
+            .unwrap()
+        })
+    });
     c.bench_function("solve_contact_load_control_4kN", |b| {
         b.iter(|| {
             solve_contact(
