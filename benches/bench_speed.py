@@ -147,6 +147,8 @@ def main() -> None:
 
     # 5: one load-controlled contact solve at speed
     contact = best(lambda: tr.solve_contact(tire, 4000.0, speed_kmh=120.0), 7)
+    # (beside the six: a heavy load, where the undeformed ring's overlap covers the window)
+    heavy = best(lambda: tr.solve_contact(tire, 6500.0, speed_kmh=120.0), 3)
 
     # 6: tirering reproduce in a fresh process
     repro = None
@@ -194,6 +196,10 @@ def main() -> None:
     print(
         f"| solve_contact(load=4000, speed_kmh=120) | {contact.wall * 1e3:.1f} ms | "
         f"{contact.cpu * 1e3:.1f} ms | |"
+    )
+    print(
+        f"| (beside the six) solve_contact(load=6500, speed_kmh=120) | "
+        f"{heavy.wall * 1e3:.1f} ms | {heavy.cpu * 1e3:.1f} ms | |"
     )
     if repro is not None:
         print(f"| tirering reproduce | {repro.wall:.1f} s | {repro.cpu:.1f} s | |")

@@ -234,6 +234,25 @@ impl<'a> Driver<'a> {
         Ok(())
     }
 
+    /// The road at `distance` with the given R_e, or the guess of a solved one.
+    fn road(
+        &self,
+        problem: &ContactProblem,
+        distance: f64,
+        rolling: RollingRadius,
+        re_guess: f64,
+    ) -> Road {
+        Road {
+            distance,
+            effective_radius: match rolling {
+                RollingRadius::Given(re) => re,
+                RollingRadius::Solve => re_guess,
+            },
+            shift: self.shift,
+            drum_radius: problem.machine.drum_radius,
+        }
+    }
+
     /// [`Driver::at_radius`] by one bordered solve (R_e an unknown beside the forces
     /// when it is solved); `None` when it does not converge.
     fn at_radius_bordered(
@@ -244,15 +263,7 @@ impl<'a> Driver<'a> {
         re_guess: f64,
         state: &mut ContactState,
     ) -> Option<std::result::Result<Road, EvalFailure>> {
-        let mut road = Road {
-            distance,
-            effective_radius: match rolling {
-                RollingRadius::Given(re) => re,
-                RollingRadius::Solve => re_guess,
-            },
-            shift: self.shift,
-            drum_radius: problem.machine.drum_radius,
-        };
+        let mut road = self.road(problem, distance, rolling, re_guess);
         let free = super::bordered::Free {
             load: None,
             rolling_radius: rolling == RollingRadius::Solve,
@@ -289,15 +300,7 @@ impl<'a> Driver<'a> {
         re_guess: f64,
         state: &mut ContactState,
     ) -> std::result::Result<Road, EvalFailure> {
-        let mut road = Road {
-            distance,
-            effective_radius: match rolling {
-                RollingRadius::Given(re) => re,
-                RollingRadius::Solve => re_guess,
-            },
-            shift: self.shift,
-            drum_radius: problem.machine.drum_radius,
-        };
+        let mut road = self.road(problem, distance, rolling, re_guess);
         self.contact(problem, &road, state)?;
         let check = |state: &ContactState,
                      road: &Road|
