@@ -337,6 +337,41 @@ def test_shooting_stops_when_a_jump_does_not_converge_the_orbit(tire):
         assert np.abs(a - b).max() / lever <= 2e-4 * scale
 
 
+def test_a_cycle_of_a_marginal_edge_node_is_a_steady_state(tire):
+    # 120 km/h, 6 kN, 2 mm of run-out: a trailing-edge node switches every other
+    # revolution and consecutive revolutions differ by ~1.1e-4 of the largest harmonic,
+    # just above steady_tol, from either start (it was a ConvergenceError after 400
+    # revolutions). The window is then whole cycles, each revolution agreeing with the
+    # one a period earlier, and both starts give the same harmonics.
+    kw = {"runout": tr.Runout.harmonic(2e-3)}
+    runs = [tr.simulate(tire, 120.0, 6000.0, start=s, **kw) for s in ("periodic", "static")]
+    for r in runs:
+        assert r.period == 2 and len(r.fz) == 2 * r.steps_per_rev
+        n, p = r.steps_per_rev, r.period
+        revs = range(r.first_analysed - p + 1, r.revolutions + 1)
+        per_rev = _rev_harmonics(r.history_fz, n, revs)
+        scale = np.abs(per_rev[-1]).max()
+        for i in range(p, len(per_rev)):
+            assert np.abs(per_rev[i] - per_rev[i - p]).max() <= 1e-4 * scale * 1.01
+    for name in ("fz", "fx", "my"):
+        a, b = (_complex_harmonics(r, name) for r in runs)
+        scale = np.abs(_complex_harmonics(runs[1], "fz")).max()
+        assert np.abs(a - b).max() <= 2e-4 * scale
+
+
+def test_a_periodic_start_that_stalls_after_a_jump_runs_again_without_jumps(tire):
+    # 120 km/h, 5 kN, 15 g + 1 mm: the jumps landed next to a two-revolution cycle and
+    # the run changed by ~1e-3 of Fx's H1 every revolution for 400 revolutions; the
+    # stalled run is repeated from the periodic start without jumps
+    kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(1e-3)}
+    r = tr.simulate(tire, 120.0, 5000.0, **kw)
+    ref = tr.simulate(tire, 120.0, 5000.0, start="static", steady_tol=1e-6, **kw)
+    assert r.revolutions <= 20
+    for name in ("fz", "fx", "my"):
+        a, b = _complex_harmonics(r, name), _complex_harmonics(ref, name)
+        assert np.abs(a - b).max() <= 2e-4 * np.abs(_complex_harmonics(ref, "fz")).max()
+
+
 def test_max_revolutions_three(tire):
     kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(Y)}
     # at low speed the periodic start is steady at once: 3 revolutions, no jump

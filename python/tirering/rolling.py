@@ -175,7 +175,9 @@ class SimulationResult(_Harmonics):
     """Spindle forces of a steady rolling run, ISO 8855 axes: ``fz`` up (radial force),
     ``fx`` forward (tangential force), ``my`` about +Y (N m), over the analysed whole
     revolutions; ``psi`` is the wheel angle omega t (0 when theta = 0 is at the
-    contact centre)."""
+    contact centre). ``period`` is 1, or 2-4 when the steady state is a cycle of that
+    many revolutions (a marginal trailing-edge node switching at the 1e-4 level): the
+    analysed window is then whole cycles."""
 
     speed_kmh: float
     omega: float
@@ -184,6 +186,7 @@ class SimulationResult(_Harmonics):
     revolutions: int
     first_analysed: int
     shooting_jumps: int
+    period: int
     highest_mode_hz: float
     dt_max: float
     loaded_radius: float
@@ -307,6 +310,7 @@ def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) ->
         revolutions=d["revolutions"],
         first_analysed=d["first_analysed"],
         shooting_jumps=d["shooting_jumps"],
+        period=d["period"],
         highest_mode_hz=d["highest_mode_hz"],
         dt_max=d["dt_max"],
         loaded_radius=setup["loaded_radius"],

@@ -392,8 +392,25 @@ impl Expansion {
         fields: &[String],
         opts: &crate::contact::ContactOptions,
     ) -> Result<Expansion> {
+        // The perturbed setups keep the base's node angles: the node count follows R
+        // (the coarsest spacing within `node_spacing`), and a central difference that
+        // straddles a change of it differentiates the discretisation, not the tire (the
+        // paper tire sits on one, 128 intervals exactly: the H1 of Fz jumps by 0.4 N,
+        // and the derivative in R came out 10-15x too large). So the spacing is scaled
+        // with R.
         let model = |t: &crate::params::Tire| -> Result<LinearModel> {
-            LinearModel::new(&Setup::new(t, load, speed, opts)?, n_orders)
+            let scaled = crate::contact::ContactOptions {
+                node_spacing: opts.node_spacing * t.r / tire.r,
+                ..*opts
+            };
+            let grid = |o: &crate::contact::ContactOptions, r: f64| {
+                crate::flexibility::Grid::window(o.window, o.node_spacing, r).map(|g| g.len)
+            };
+            let same = grid(&scaled, t.r).ok() == Some(grid(opts, tire.r)?);
+            LinearModel::new(
+                &Setup::new(t, load, speed, if same { &scaled } else { opts })?,
+                n_orders,
+            )
         };
         let base = model(tire)?;
         let mut derivatives = Vec::with_capacity(fields.len());

@@ -156,6 +156,9 @@ pub struct Simulation {
     /// Shooting corrections of the periodic start (jumps to the corrected
     /// revolution-boundary state, see [`RollingOptions`]); 0 from the static start.
     pub shooting_jumps: usize,
+    /// Revolutions in one period of the steady state: 1, or 2-4 for a cycle of a
+    /// marginal trailing-edge node (the analysed window is then whole cycles).
+    pub period: usize,
     /// Chord iterations per step (mean).
     pub iterations_per_step: f64,
     /// Jacobian factorisations during the run.
@@ -371,7 +374,68 @@ fn lift_off_cause(setup: &Setup, nu: &NonUniformity) -> Error {
 /// Simulate the rolling tire with the given non-uniformities until the last
 /// `analyse_revolutions` whole revolutions are steady (each agrees with the one
 /// before it) and analyse those.
+///
+/// A periodic start whose revolutions stop converging after a shooting jump (the
+/// change from one revolution to the next no longer falling: the jump landed next to a
+/// two-revolution cycle of a marginal trailing-edge node, measured at 120 km/h, 5 kN,
+/// 15 g and 1 mm of run-out) is run again from the periodic start without jumps, within
+/// what is left of `max_revolutions`.
 pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Result<Simulation> {
+    let revolutions = match run(setup, nu, opts, opts.start == Start::Periodic)? {
+        Ok(sim) => return Ok(sim),
+        Err(stalled) => stalled.revolutions,
+    };
+    let rest = RollingOptions {
+        max_revolutions: opts.max_revolutions - revolutions,
+        ..*opts
+    };
+    // without jumps the run cannot stall
+    match run(setup, nu, &rest, false) {
+        Ok(Ok(sim)) => Ok(sim),
+        Ok(Err(again)) => Err(Error::NoConvergence {
+            what: "steady state of the rolling simulation".into(),
+            iterations: revolutions + again.revolutions,
+            residual: again.change,
+        }),
+        Err(Error::NoConvergence {
+            what,
+            iterations,
+            residual,
+        }) => Err(Error::NoConvergence {
+            what,
+            iterations: revolutions + iterations,
+            residual,
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+/// A periodic start whose shooting stalled after `revolutions` revolutions, the last
+/// of them changing the harmonics by `change` (N).
+struct Stalled {
+    revolutions: usize,
+    change: f64,
+}
+
+/// Revolutions compared since the last jump before a stall can be called, and the
+/// factor by which the change must fall over four revolutions (the plain decay at
+/// 120-200 km/h is ~0.6 per revolution, 0.13 over four).
+const STALL_REVOLUTIONS: usize = 6;
+const STALL_DECAY: f64 = 0.7;
+
+/// The longest cycle (revolutions) accepted as a steady state, and how many steady
+/// allowances a revolution may then differ from the one before it.
+const MAX_PERIOD: usize = 4;
+const CYCLE_CHANGE: f64 = 10.0;
+
+/// [`simulate`] from the start `opts` asks for, with shooting jumps when `shoot`;
+/// `Err(Stalled)` when the run stalls after a jump.
+fn run(
+    setup: &Setup,
+    nu: &NonUniformity,
+    opts: &RollingOptions,
+    shoot: bool,
+) -> Result<std::result::Result<Simulation, Stalled>> {
     opts.validate()?;
     nu.validate()?;
     if setup.omega == 0.0 {
@@ -548,14 +612,20 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     }
     // The steady test of each revolution against the one before it, and the
     // shooting correction of the periodic start (see [`Shooting`]).
-    let mut shooting = (opts.start == Start::Periodic).then(|| Shooting::new(&nm, per_rev));
+    let mut shooting = shoot.then(|| Shooting::new(&nm, per_rev));
     let mut rev_start = (st.q, st.v);
     let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
     // change of the harmonics between the last two compared revolutions (N), for the
     // report
     let mut last_change = f64::INFINITY;
+    // the changes of the revolutions compared since the last jump
+    let mut since_jump: Vec<f64> = Vec::new();
     // revolutions in a row (the last one included) that agree with the one before
     let mut agreeing = 0usize;
+    // the harmonics of the revolutions since the start or the last jump, and the period
+    // (revolutions) of the steady state found
+    let mut cycle: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
+    let mut period = 1;
     let mut done = false;
     let mut rev = 0;
     let mut step = 0usize;
@@ -599,25 +669,60 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         // absolute floor: 1e-8 of the load, the level of the contact tolerance
         // (1e-10 m against a contact stiffness of ~3e5 N/m)
         let allowed = opts.steady_tol * scale + 1e-8 * setup.load;
+        let change = |a: &[Vec<(f64, f64)>], b: &[Vec<(f64, f64)>]| {
+            let mut diff = 0.0_f64;
+            for c in 0..3 {
+                for k in 0..nh {
+                    let ((x, y), (px, py)) = (a[c][k], b[c][k]);
+                    diff = diff.max(weight(c) * (x - px).hypot(y - py));
+                }
+            }
+            diff
+        };
         agreeing = match &prev {
             Some(p) => {
-                let mut diff = 0.0_f64;
-                for c in 0..3 {
-                    for k in 0..nh {
-                        let (a, b) = cur[c][k];
-                        let (pa, pb) = p[c][k];
-                        diff = diff.max(weight(c) * (a - pa).hypot(b - pb));
-                    }
-                }
+                let diff = change(&cur, p);
                 last_change = diff;
+                since_jump.push(diff);
                 if diff <= allowed { agreeing + 1 } else { 0 }
             }
             None => 0,
         };
-        prev = Some(cur);
+        prev = Some(cur.clone());
+        cycle.push(cur);
         if rev >= 3 && agreeing >= opts.analyse_revolutions {
             done = true;
             break;
+        }
+        // A cycle of `period` revolutions, each revolution within CYCLE_CHANGE allowances
+        // of the one before (a marginal trailing-edge node switching at the 1e-4 level:
+        // measured 1.1e-4 of the largest harmonic at 120 km/h, 6 kN, 2 mm, period 2;
+        // 1.2-1.4e-4 at 8 kN, period 3): steady once the window (whole cycles) and one
+        // cycle before it each agree with the revolution a period earlier.
+        if agreeing == 0 && last_change <= CYCLE_CHANGE * allowed {
+            let found = (2..=MAX_PERIOD).find(|&p| {
+                let window = opts.analyse_revolutions.div_ceil(p) * p;
+                let n = cycle.len();
+                n >= window + 2 * p
+                    && (n - window - p..n).all(|i| change(&cycle[i], &cycle[i - p]) <= allowed)
+            });
+            if let Some(p) = found {
+                period = p;
+                done = true;
+                break;
+            }
+        }
+        let m = since_jump.len();
+        if agreeing == 0
+            && shooting.as_ref().is_some_and(|sh| sh.jumps > 0)
+            && m >= STALL_REVOLUTIONS
+            && since_jump[m - 1] > STALL_DECAY * since_jump[m - 5]
+            && opts.max_revolutions - rev >= 3
+        {
+            return Ok(Err(Stalled {
+                revolutions: rev,
+                change: last_change,
+            }));
         }
         // A jump is tried only while no revolution agrees yet (else the agreeing
         // ones would be thrown away), and only when the revolutions a jump needs
@@ -651,6 +756,8 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
                 sh.jumps += 1;
                 // never compare across the jump
                 prev = None;
+                since_jump.clear();
+                cycle.clear();
             }
         }
         rev_start = (st.q, st.v);
@@ -662,9 +769,10 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
             residual: last_change,
         });
     }
-    let s = rev - opts.analyse_revolutions;
+    let analysed = opts.analyse_revolutions.div_ceil(period) * period;
+    let s = rev - analysed;
     let a = s * per_rev;
-    let b = a + opts.analyse_revolutions * per_rev;
+    let b = a + analysed * per_rev;
     let window = |v: &Vec<f64>| v[a..b].to_vec();
     let fx = window(&hist[0]);
     let fz = window(&hist[1]);
@@ -672,7 +780,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     let (iterations, refreshes) = band
         .as_ref()
         .map_or((0, 0), |b| (b.iterations, b.refreshes));
-    Ok(Simulation {
+    Ok(Ok(Simulation {
         omega,
         dt,
         steps_per_rev: per_rev,
@@ -695,10 +803,11 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         history_fx: hist[0].clone(),
         history_time: hist_t,
         shooting_jumps: shooting.map_or(0, |sh| sh.jumps),
+        period,
         iterations_per_step: iterations as f64 / step.max(1) as f64,
         refreshes,
         stepping_seconds: clock.elapsed().as_secs_f64(),
-    })
+    }))
 }
 
 /// Simulate several non-uniformity cases on one setup, in parallel (rayon). Each

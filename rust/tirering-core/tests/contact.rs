@@ -354,6 +354,30 @@ fn heavy_loads_stay_on_the_bordered_path() {
         assert!((fast.effective_radius - nested.effective_radius).abs() < 1e-11);
         assert_eq!(fast.active, nested.active, "{load} N");
     }
+    // At the window's limit (window 0.3 rad, LSU drum, at rest) the cycle guard pinned
+    // nodes out of the set while they penetrated by up to 0.46 mm, and that "solution"
+    // (entry shear -1.9e-4 m, Fx -0.57 N at rest) was returned: a converged state must
+    // agree with its set, at rest with zero Fx by symmetry and an unsheared entry.
+    let narrow = ContactOptions {
+        window: 0.3,
+        machine: tirering_core::machine::Machine {
+            drum_radius: Some(0.8534),
+            direction: tirering_core::machine::Direction::Forward,
+        },
+        ..ContactOptions::default()
+    };
+    for load in [14800.0, 15000.0, 15200.0] {
+        let s = solve_contact(
+            &t,
+            Control::Load(load),
+            RollingRadius::Solve,
+            Speed::Omega(0.0),
+            &narrow,
+        )
+        .unwrap();
+        assert!(s.entry_shear.abs() < 1e-12, "{load} N: {}", s.entry_shear);
+        assert!(s.fx.abs() < 1e-6, "{load} N: Fx {}", s.fx);
+    }
     // 30 kN: the contact would have to leave the window (the nested load control's
     // plain Newton cycled at 8.4 kN on its way and made this a ConvergenceError)
     let err = solve_contact(

@@ -8,6 +8,7 @@ use approx::relative_eq;
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use tirering_core::Tire;
+use tirering_core::contact::newton::DISPUTED_GAP;
 use tirering_core::contact::{
     BandSolver, ContactOptions, ContactState, Control, Method, Road, RollingRadius, Speed,
     node_resultant, solve_contact,
@@ -159,13 +160,16 @@ proptest! {
     /// (no drift of the f32 factors, however long the run).
     ///
     /// A trailing-edge node can be left by the cycle guard in the set its gap
-    /// disputes (by nanometres); Newton, whose start set follows the gaps, then cycles
+    /// disputes (by nanometres to microns); Newton, whose start set follows the gaps, then cycles
     /// for a few iterations back to the band's set (measured: 6 iterations, forces
     /// equal to 3e-10).
     ///
-    /// (From another start Newton may find a second solution: a trailing-edge node can
-    /// be bistable, in or out of contact with both states consistent — measured 18 N
-    /// of Fx apart with 0.7 mm of x_b on the LSU drum in reverse.)
+    /// (Newton may also find a second solution: a trailing-edge node can be bistable,
+    /// in or out of contact with both states consistent — measured 18 N of Fx apart
+    /// with 0.7 mm of x_b on the LSU drum in reverse. From the band's own state that
+    /// happens only for a node within `DISPUTED_GAP` of the road, and then the sets
+    /// are compared, not the forces: measured 14 N of Fx apart at 2.45 kN, 59 km/h on
+    /// the drum.)
     #[test]
     fn band_solver_equals_newton_on_the_same_state(
         kmh in 20.0..150.0_f64,
@@ -220,30 +224,51 @@ fn band_matches_newton(
         if i % 25 == 0 || i == steps {
             let mut state = band.state(&problem);
             let band_set = state.active.clone();
-            // nodes the contact condition would put in the other set at the band's
-            // iterate: an edge node left there by the cycle guard (neither state
-            // consistent), its gap within a micron of zero
+            let gaps: Vec<f64> = (0..problem.grid.len)
+                .map(|j| problem.gap(&road, j, &state.u[j]))
+                .collect();
+            // an edge node within DISPUTED_GAP of the road: one the cycle guard left in
+            // the set its gap disputes (neither state consistent), or one of a bistable
+            // pair (both consistent)
+            let marginal = |j: usize| {
+                j > 0
+                    && j + 1 < band_set.len()
+                    && band_set[j - 1] != band_set[j + 1]
+                    && gaps[j].abs() < DISPUTED_GAP
+            };
+            // nodes the contact condition would put in the other set at the band's iterate
             let disputed: Vec<usize> = (0..problem.grid.len)
-                .filter(|&j| (problem.gap(&road, j, &state.u[j]) < 0.0) != band_set[j])
+                .filter(|&j| (gaps[j] < 0.0) != band_set[j])
                 .collect();
             for &j in &disputed {
-                let gap = problem.gap(&road, j, &state.u[j]);
-                let at_edge = j > 0 && j + 1 < band_set.len() && band_set[j - 1] != band_set[j + 1];
-                prop_assert!(
-                    at_edge && gap.abs() < 1e-6,
-                    "step {i} node {j}: gap {gap:e}"
-                );
+                prop_assert!(marginal(j), "step {i} node {j}: gap {:e}", gaps[j]);
             }
             let (fnewton, iterations) = newton_force(&setup, &road, &mut state);
-            prop_assert_eq!(&state.active, &band_set, "step {}", i);
+            // Newton keeps the band's set but for marginal nodes
+            let moved: Vec<usize> = (0..problem.grid.len)
+                .filter(|&j| state.active[j] != band_set[j])
+                .collect();
+            for &j in &moved {
+                prop_assert!(
+                    marginal(j),
+                    "step {i}: Newton moved node {j} (gap {:e})",
+                    gaps[j]
+                );
+            }
             // from the band's own set Newton converges at once; from a disputed
             // node's other state it cycles back to the band's set
             prop_assert!(
-                iterations <= 2 || !disputed.is_empty(),
+                iterations <= 2 || !disputed.is_empty() || !moved.is_empty(),
                 "step {i}: {iterations} Newton iterations"
             );
             let scale = fnewton[1].abs();
             prop_assert!(scale > 0.5 * load);
+            if !moved.is_empty() {
+                // a bistable trailing-edge node: Newton took the other branch, whose
+                // stuck tip carries its own shear (measured 14 N of Fx at 2.45 kN on
+                // the drum); the band follows the branch it is on
+                continue;
+            }
             for c in 0..3 {
                 let lever = if c == 2 { tire.r } else { 1.0 };
                 prop_assert!(

@@ -526,3 +526,57 @@ fn first_order_expansion_in_tire_fields_matches_fresh_setups_to_second_order() {
     let ratio = errors[0] / errors[1];
     assert!(ratio > 3.0 && ratio < 5.0, "{ratio}");
 }
+
+#[test]
+fn expansion_in_the_radius_differentiates_the_tire_not_the_grid() {
+    // The node count follows R (the coarsest spacing within `node_spacing`), and the
+    // paper tire sits exactly on a change of it (2 x 0.4 rad x 0.32 m / 2 mm = 128
+    // intervals): a central difference across it took the 0.5 % jump of the H1 for a
+    // slope, 50x too large. The expansion keeps the base's node angles; its first
+    // order then matches fresh setups on the base's side of the boundary.
+    let tire = Tire::paper_205_55r16();
+    let opts = ContactOptions::default();
+    let nodes = |f: f64| {
+        tirering_core::flexibility::Grid::window(opts.window, opts.node_spacing, tire.r * f)
+            .unwrap()
+            .len
+    };
+    assert_ne!(nodes(1.0 + 1e-4), nodes(1.0 - 1e-4));
+    let speed = 60.0 / 3.6;
+    let fields = vec!["R".to_string()];
+    let expansion = Expansion::new(&tire, 4000.0, speed, 10, &fields, &opts).unwrap();
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 0.0,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    };
+    let h1 = |t: &Tire| {
+        LinearModel::new(&Setup::new(t, 4000.0, speed, &opts).unwrap(), 10)
+            .unwrap()
+            .response(&nu)
+            .unwrap()
+            .fz
+            .1[0]
+            .amplitude
+    };
+    let base = h1(&tire);
+    // (within 0.25 % of R: further off, the answer of the exact path itself jumps by
+    // ~0.7 % every 0.5 % of R, a bistable edge node landing on the other branch)
+    for f in [-0.001, -0.002] {
+        let mut t = tire;
+        t.set("R", tire.r * (1.0 + f)).unwrap();
+        assert_eq!(nodes(1.0 + f), nodes(1.0));
+        let fresh = h1(&t);
+        let expanded = expansion.model(&[f]).unwrap().response(&nu).unwrap().fz.1[0].amplitude;
+        let change = (fresh - base).abs();
+        assert!(change > 5e-4 * base, "{change}");
+        assert!(
+            (expanded - fresh).abs() < 0.05 * change,
+            "f {f}: expanded {expanded} fresh {fresh} base {base}"
+        );
+    }
+}

@@ -107,6 +107,7 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
         .set("revolutions", r.revolutions)?
         .set("first_analysed", r.first_analysed)?
         .set("shooting_jumps", r.shooting_jumps)?
+        .set("period", r.period)?
         .set("refreshes", r.refreshes)?
         .array("peak_to_peak", r.peak_to_peak.to_vec())?;
     for (name, (mean, h)) in [

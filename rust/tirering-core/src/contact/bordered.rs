@@ -37,7 +37,7 @@ use crate::params::Tire;
 
 use super::ContactOptions;
 use super::driver::{ContactSolution, Control, Prepared, RollingRadius, solution_of};
-use super::newton::{ActiveSetGuard, ContactProblem, ContactState, max_change};
+use super::newton::{ActiveSetGuard, ContactProblem, ContactState, DISPUTED_GAP, max_change};
 use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces};
 
 /// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`e` the relative
@@ -539,7 +539,11 @@ impl<'a> ContactProblem<'a> {
             let (proposed, reached) = within(self.active_set(road, &state.u));
             let update = guard.update(&active, proposed, |j| self.gap(road, j, &state.u[j]).abs());
             if update.held && du < tol && settled {
-                if reached {
+                // a converged contact reaching the window's end nodes is the window
+                // edge; one whose set a node pinned by the cycle guard contradicts by
+                // more than DISPUTED_GAP is not a solution (measured: 0.46 mm of
+                // penetration outside the set on a drum at the window's limit)
+                if reached || self.set_violation(road, state, &active) > DISPUTED_GAP {
                     return Err(BorderedFailure);
                 }
                 state.active = active;

@@ -74,6 +74,13 @@ pub struct SolveReport {
 /// A change of the iterate above this (m) is divergence, not a contact state.
 const DIVERGED: f64 = 1.0;
 
+/// How far (m) a converged state may contradict its active set: the cycle guard can
+/// leave an edge node whose two states are both inconsistent in the set its gap
+/// disputes (measured in the band solver's property test: 62 nm to 1.7 um); a node
+/// pinned out of the set while it penetrates by far more (measured: 0.15-0.46 mm) is a
+/// wrong solution.
+pub const DISPUTED_GAP: f64 = 1e-5;
+
 /// max over nodes of |a - b| (rotations counted as R dbeta); infinite if any entry
 /// is not finite, so that a diverging iterate can never pass for a converged one.
 pub(super) fn max_change(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64) -> f64 {
@@ -236,6 +243,17 @@ impl<'a> ContactProblem<'a> {
     /// when the node sits in the other set).
     pub fn gap(&self, road: &Road, j: usize, u: &Vector3<f64>) -> f64 {
         self.kinematics(road, j, u).0 - self.tread.h_local[j]
+    }
+
+    /// How far the iterate in `state` contradicts the set `active` (m): the deepest
+    /// penetration of a node outside it, or the largest clearance of one inside.
+    pub fn set_violation(&self, road: &Road, state: &ContactState, active: &[bool]) -> f64 {
+        (0..self.grid.len)
+            .map(|j| {
+                let gap = self.gap(road, j, &state.u[j]);
+                if active[j] { gap } else { -gap }
+            })
+            .fold(0.0, f64::max)
     }
 
     /// The nodes the contact condition puts in contact for the iterate `u`.
