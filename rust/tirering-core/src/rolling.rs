@@ -393,7 +393,7 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     match run(setup, nu, &rest, false) {
         Ok(Ok(sim)) => Ok(sim),
         Ok(Err(again)) => Err(Error::NoConvergence {
-            what: "steady state of the rolling simulation".into(),
+            what: STEADY.into(),
             iterations: revolutions + again.revolutions,
             residual: again.change,
         }),
@@ -409,6 +409,10 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
         Err(e) => Err(e),
     }
 }
+
+/// The `what` of a steady state not reached: its iterations are revolutions.
+const STEADY: &str = "steady state of the rolling simulation (iterations: revolutions; \
+                      residual: the last revolution's change of the harmonics, N)";
 
 /// A periodic start whose shooting stalled after `revolutions` revolutions, the last
 /// of them changing the harmonics by `change` (N).
@@ -764,7 +768,7 @@ fn run(
     }
     if !done {
         return Err(Error::NoConvergence {
-            what: "steady state of the rolling simulation".into(),
+            what: STEADY.into(),
             iterations: rev,
             residual: last_change,
         });
