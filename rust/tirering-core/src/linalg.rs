@@ -319,13 +319,30 @@ impl Lu {
         Some(x)
     }
 
-    /// Solve `A X = B` for every column of `B`.
+    /// Solve `A X = B` for every column of `B`: the substitutions run over all the
+    /// right-hand sides at once, row by row of `X` (each factor entry read once, the
+    /// rows of `X` contiguous), not column by column (which reads the whole factor
+    /// per column: half the run time where the band solver's `K` is refreshed often).
     pub fn solve_matrix(&self, b: &nalgebra::DMatrix<f64>) -> Option<nalgebra::DMatrix<f64>> {
-        let mut x = b.clone();
-        for mut col in x.column_iter_mut() {
-            self.solve_in_place(col.as_mut_slice())?;
+        let n = self.n;
+        assert_eq!(b.nrows(), n, "lu: right-hand side rows");
+        if self.singular {
+            return None;
         }
-        Some(x)
+        let m = b.ncols();
+        // the column-major storage of B^T is the row-major storage of B
+        let mut xt = b.transpose();
+        let x = xt.as_mut_slice();
+        for k in 0..n {
+            let p = self.piv[k];
+            if p != k {
+                for c in 0..m {
+                    x.swap(k * m + c, p * m + c);
+                }
+            }
+        }
+        substitute_rows(n, m, &self.lu, x);
+        x.iter().all(|v| v.is_finite()).then(|| xt.transpose())
     }
 
     fn solve_in_place(&self, x: &mut [f64]) -> Option<()> {
@@ -369,6 +386,60 @@ fn substitute_generic(n: usize, lu: &[f64], x: &mut [f64]) {
     for i in (0..n).rev() {
         let s = dot_lanes(&lu[i * n + i + 1..(i + 1) * n], &x[i + 1..]);
         x[i] = (x[i] - s) / lu[i * n + i];
+    }
+}
+
+/// Forward and back substitution for `m` right-hand sides at once, `x` row-major
+/// (`n` rows of `m`, already permuted).
+fn substitute_rows(n: usize, m: usize, lu: &[f64], x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { substitute_rows_avx2(n, m, lu, x) };
+        }
+    }
+    substitute_rows_generic(n, m, lu, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn substitute_rows_avx2(n: usize, m: usize, lu: &[f64], x: &mut [f64]) {
+    substitute_rows_generic(n, m, lu, x)
+}
+
+/// Row by row, `row_i -= f_ik row_k` for the rows k already solved (below the diagonal
+/// forward, above it backward, then a division by the pivot): plain multiplies and
+/// adds in a fixed order (no fused operation: the same bits on every path).
+#[inline(always)]
+fn substitute_rows_generic(n: usize, m: usize, lu: &[f64], x: &mut [f64]) {
+    for i in 1..n {
+        let (done, rest) = x.split_at_mut(i * m);
+        let row = &mut rest[..m];
+        for k in 0..i {
+            let f = lu[i * n + k];
+            if f != 0.0 {
+                for (r, v) in row.iter_mut().zip(&done[k * m..(k + 1) * m]) {
+                    *r -= f * v;
+                }
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        let (head, below) = x.split_at_mut((i + 1) * m);
+        let row = &mut head[i * m..];
+        for k in i + 1..n {
+            let f = lu[i * n + k];
+            if f != 0.0 {
+                for (r, v) in row.iter_mut().zip(&below[(k - i - 1) * m..(k - i) * m]) {
+                    *r -= f * v;
+                }
+            }
+        }
+        let d = lu[i * n + i];
+        for r in row.iter_mut() {
+            *r /= d;
+        }
     }
 }
 
@@ -547,6 +618,31 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn many_right_hand_sides_solve_like_one_at_a_time() {
+        let n = 70;
+        let a = nalgebra::DMatrix::<f64>::from_fn(n, n, |r, c| {
+            let v = ((r * 13 + c * 29) % 97) as f64 * 0.01 - 0.45;
+            if r == c { 2.0 + v } else { v }
+        });
+        let b = nalgebra::DMatrix::<f64>::from_fn(n, 37, |r, c| ((r * 3 + c) as f64).sin());
+        let lu = Lu::new(&a);
+        let x = lu.solve_matrix(&b).unwrap();
+        for c in 0..b.ncols() {
+            let one = lu.solve(&b.column(c).into_owned()).unwrap();
+            assert!(
+                (x.column(c) - &one).amax() < 1e-13 * one.amax(),
+                "column {c}"
+            );
+        }
+        // the dispatched and the generic row substitutions agree bit for bit
+        let mut rows = b.transpose().as_slice().to_vec();
+        let mut generic = rows.clone();
+        substitute_rows(n, b.ncols(), &lu.lu, &mut rows);
+        substitute_rows_generic(n, b.ncols(), &lu.lu, &mut generic);
+        assert_eq!(rows, generic);
     }
 
     #[test]

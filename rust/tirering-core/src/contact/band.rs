@@ -25,7 +25,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use super::newton::{ActiveSetGuard, ContactProblem, ContactState};
 use super::tread::Road;
 use crate::error::{Error, Result};
-use crate::linalg::MatF32;
+use crate::linalg::{Lu, MatF32};
 
 /// Chord-Newton contact solver for the time loop: unknowns are the nodal forces on a
 /// band of nodes around the contact; the chord matrix is kept across steps and
@@ -103,6 +103,7 @@ const SYNC_EVERY: usize = 32;
 const SYNC_DRIFT: f64 = 1e-8;
 
 const BAND_MARGIN: usize = 4;
+
 impl BandSolver {
     /// Start from a converged contact state.
     pub fn new(problem: &ContactProblem, road: &Road, state: &ContactState) -> Result<BandSolver> {
@@ -400,12 +401,18 @@ impl BandSolver {
             let mut dst = jm.rows_mut(3 * i, 3);
             dst -= ht;
         }
-        let inv = jm.try_inverse().ok_or_else(|| Error::NoConvergence {
+        // K = T J^-1 from J^T K^T = T^T: one blocked LU and the substitutions, without
+        // the inverse and the product (nalgebra's inverse was half the run time where
+        // K is refreshed often: 9 kN with 3 mm of run-out)
+        let singular = || Error::NoConvergence {
             what: "rolling contact (singular Jacobian)".into(),
             iterations: self.iterations,
             residual: max_scaled(self.r.as_slice(), radius),
-        })?;
-        self.k_full = &self.t_bb * inv;
+        };
+        let k_t = Lu::new_transposed(&jm)
+            .solve_matrix(&self.t_bb.transpose())
+            .ok_or_else(singular)?;
+        self.k_full = k_t.transpose();
         self.k_fast = MatF32::from_dmatrix(&self.k_full);
         self.r32 = vec![0.0; self.k_fast.stride()];
         self.j_active.clone_from(&self.active);
@@ -591,7 +598,14 @@ impl BandSolver {
             }
             self.correction();
             let mut m = max_scaled(self.du.as_slice(), radius);
-            if it >= 2 && m > 0.3 * last_du {
+            // A slow contraction (the node Jacobians K was built with have drifted:
+            // large run-out moves the tread under a long contact) refreshes K, an
+            // O(n^3) rebuild. Only a correction on the set of the one before measures
+            // the contraction: after a node entered or left (K moved to the new set by
+            // `update_set`) the residual is a new one, and refreshing then was 178 of
+            // the 183 refreshes at 20 km/h, 9 kN, 3 mm of run-out. A long iteration
+            // refreshes in any case.
+            if it >= 2 && m > 0.3 * last_du && (same_set || it >= 6) {
                 self.refresh(problem, road)?;
                 self.correction();
                 m = max_scaled(self.du.as_slice(), radius);
