@@ -359,14 +359,17 @@ def test_a_cycle_of_a_marginal_edge_node_is_a_steady_state(tire):
         assert np.abs(a - b).max() <= 2e-4 * scale
 
 
-def test_a_periodic_start_that_stalls_after_a_jump_runs_again_without_jumps(tire):
-    # 120 km/h, 5 kN, 15 g + 1 mm: the jumps landed next to a two-revolution cycle and
-    # the run changed by ~1e-3 of Fx's H1 every revolution for 400 revolutions; the
-    # stalled run is repeated from the periodic start without jumps
+def test_a_periodic_start_next_to_a_cycle_is_steady_and_cheaper_than_static(tire):
+    # 120 km/h, 5 kN, 15 g + 1 mm: the jumps landed next to a cycle of a marginal edge
+    # node and consecutive revolutions kept differing by ~1e-3 of Fx's H1 for 400
+    # revolutions. Now a cycle (or, should the change stop falling at every lag up to
+    # 4, a rerun without jumps, counted in discarded_revolutions) ends it, with the
+    # harmonics of a static start run to a 100x tighter tolerance.
     kw = {"unbalance": tr.Unbalance(0.015), "runout": tr.Runout.harmonic(1e-3)}
     r = tr.simulate(tire, 120.0, 5000.0, **kw)
+    static = tr.simulate(tire, 120.0, 5000.0, start="static", **kw)
     ref = tr.simulate(tire, 120.0, 5000.0, start="static", steady_tol=1e-6, **kw)
-    assert r.revolutions <= 20
+    assert r.revolutions + r.discarded_revolutions <= static.revolutions
     for name in ("fz", "fx", "my"):
         a, b = _complex_harmonics(r, name), _complex_harmonics(ref, name)
         assert np.abs(a - b).max() <= 2e-4 * np.abs(_complex_harmonics(ref, "fz")).max()

@@ -177,7 +177,9 @@ class SimulationResult(_Harmonics):
     revolutions; ``psi`` is the wheel angle omega t (0 when theta = 0 is at the
     contact centre). ``period`` is 1, or 2-4 when the steady state is a cycle of that
     many revolutions (a marginal trailing-edge node switching at the 1e-4 level): the
-    analysed window is then whole cycles."""
+    analysed window is then whole cycles. ``discarded_revolutions`` counts the revolutions
+    of a first run that stalled after a shooting jump and was run again without jumps
+    (0 otherwise; ``revolutions`` counts the run kept)."""
 
     speed_kmh: float
     omega: float
@@ -187,6 +189,7 @@ class SimulationResult(_Harmonics):
     first_analysed: int
     shooting_jumps: int
     period: int
+    discarded_revolutions: int
     highest_mode_hz: float
     dt_max: float
     loaded_radius: float
@@ -311,6 +314,7 @@ def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) ->
         first_analysed=d["first_analysed"],
         shooting_jumps=d["shooting_jumps"],
         period=d["period"],
+        discarded_revolutions=d["discarded_revolutions"],
         highest_mode_hz=d["highest_mode_hz"],
         dt_max=d["dt_max"],
         loaded_radius=setup["loaded_radius"],

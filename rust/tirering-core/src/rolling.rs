@@ -156,6 +156,10 @@ pub struct Simulation {
     /// Shooting corrections of the periodic start (jumps to the corrected
     /// revolution-boundary state, see [`RollingOptions`]); 0 from the static start.
     pub shooting_jumps: usize,
+    /// Revolutions of a first run that stalled after a shooting jump and was thrown
+    /// away (0 when none was): this run is the one after it, from the periodic start
+    /// without jumps, and `revolutions` counts only it.
+    pub discarded_revolutions: usize,
     /// Revolutions in one period of the steady state: 1, or 2-4 for a cycle of a
     /// marginal trailing-edge node (the analysed window is then whole cycles).
     pub period: usize,
@@ -391,7 +395,10 @@ pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Res
     };
     // without jumps the run cannot stall
     match run(setup, nu, &rest, false) {
-        Ok(Ok(sim)) => Ok(sim),
+        Ok(Ok(sim)) => Ok(Simulation {
+            discarded_revolutions: revolutions,
+            ..sim
+        }),
         Ok(Err(again)) => Err(Error::NoConvergence {
             what: STEADY.into(),
             iterations: revolutions + again.revolutions,
@@ -421,10 +428,8 @@ struct Stalled {
     change: f64,
 }
 
-/// Revolutions compared since the last jump before a stall can be called, and the
-/// factor by which the change must fall over four revolutions (the plain decay at
-/// 120-200 km/h is ~0.6 per revolution, 0.13 over four).
-const STALL_REVOLUTIONS: usize = 6;
+/// The factor by which a run's change must fall over four revolutions not to be
+/// stalled (the plain decay at 120-200 km/h is ~0.6 per revolution, 0.13 over four).
 const STALL_DECAY: f64 = 0.7;
 
 /// The longest cycle (revolutions) accepted as a steady state, and how many steady
@@ -622,8 +627,6 @@ fn run(
     // change of the harmonics between the last two compared revolutions (N), for the
     // report
     let mut last_change = f64::INFINITY;
-    // the changes of the revolutions compared since the last jump
-    let mut since_jump: Vec<f64> = Vec::new();
     // revolutions in a row (the last one included) that agree with the one before
     let mut agreeing = 0usize;
     // the harmonics of the revolutions since the start or the last jump, and the period
@@ -687,7 +690,6 @@ fn run(
             Some(p) => {
                 let diff = change(&cur, p);
                 last_change = diff;
-                since_jump.push(diff);
                 if diff <= allowed { agreeing + 1 } else { 0 }
             }
             None => 0,
@@ -716,11 +718,18 @@ fn run(
                 break;
             }
         }
-        let m = since_jump.len();
+        // Stalled: after a jump, the change against the revolution 1, 2, .. MAX_PERIOD
+        // before no longer falls for any of those lags (a run settling into a cycle
+        // keeps its lag-p change falling, and the cycle test above takes it).
+        let n = cycle.len();
+        let flat = |p: usize| {
+            change(&cycle[n - 1], &cycle[n - 1 - p])
+                > STALL_DECAY * change(&cycle[n - 5], &cycle[n - 5 - p])
+        };
         if agreeing == 0
             && shooting.as_ref().is_some_and(|sh| sh.jumps > 0)
-            && m >= STALL_REVOLUTIONS
-            && since_jump[m - 1] > STALL_DECAY * since_jump[m - 5]
+            && n >= MAX_PERIOD + 5
+            && (1..=MAX_PERIOD).all(flat)
             && opts.max_revolutions - rev >= 3
         {
             return Ok(Err(Stalled {
@@ -760,7 +769,6 @@ fn run(
                 sh.jumps += 1;
                 // never compare across the jump
                 prev = None;
-                since_jump.clear();
                 cycle.clear();
             }
         }
@@ -807,6 +815,7 @@ fn run(
         history_fx: hist[0].clone(),
         history_time: hist_t,
         shooting_jumps: shooting.map_or(0, |sh| sh.jumps),
+        discarded_revolutions: 0,
         period,
         iterations_per_step: iterations as f64 / step.max(1) as f64,
         refreshes,

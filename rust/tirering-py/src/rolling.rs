@@ -108,6 +108,7 @@ fn simulation_dict<'py>(py: Python<'py>, r: Simulation) -> PyResult<Bound<'py, P
         .set("first_analysed", r.first_analysed)?
         .set("shooting_jumps", r.shooting_jumps)?
         .set("period", r.period)?
+        .set("discarded_revolutions", r.discarded_revolutions)?
         .set("refreshes", r.refreshes)?
         .array("peak_to_peak", r.peak_to_peak.to_vec())?;
     for (name, (mean, h)) in [
