@@ -105,9 +105,11 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default="docs", help="folder for the figure (default: docs)")
     args = p.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     tire = tr.Tire.paper_205_55r16()
     contact_table(tire)
-    pressure_figure(tire, Path(args.out))
+    pressure_figure(tire, out)
     fast_vs_time(tire, tr.LSU_DRUM_RADIUS)
     both_directions(tire, tr.LSU_DRUM_RADIUS)
 
