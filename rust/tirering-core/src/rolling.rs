@@ -60,8 +60,9 @@ pub enum Start {
     /// revolution boundary to `x0 + (I - Phi)^-1 (x1 - x0)` (`Phi` the one-revolution
     /// transition of the free linearised belt) when, linearised, the next revolution
     /// would otherwise disagree with this one, the transient the jump removes is not
-    /// negligible and smaller than the one the previous jump removed, and the analysed
-    /// window still fits in `max_revolutions` (docs/model.md, steady state).
+    /// negligible and at most a fifth of the one the previous jump removed (else
+    /// shooting stops for the run), and the analysed window still fits in
+    /// `max_revolutions` (docs/model.md, steady state).
     Periodic,
 }
 
@@ -380,10 +381,10 @@ fn lift_off_cause(setup: &Setup, nu: &NonUniformity) -> Error {
 /// before it) and analyse those.
 ///
 /// A periodic start whose revolutions stop converging after a shooting jump (the
-/// change from one revolution to the next no longer falling: the jump landed next to a
-/// two-revolution cycle of a marginal trailing-edge node, measured at 120 km/h, 5 kN,
-/// 15 g and 1 mm of run-out) is run again from the periodic start without jumps, within
-/// what is left of `max_revolutions`.
+/// change against the revolution 1 to [`MAX_PERIOD`] before falling at none of those
+/// lags: the jump landed next to a motion that is neither steady nor a cycle) is run
+/// again from the periodic start without jumps, within what is left of
+/// `max_revolutions`; [`Simulation::discarded_revolutions`] counts the first run.
 pub fn simulate(setup: &Setup, nu: &NonUniformity, opts: &RollingOptions) -> Result<Simulation> {
     let revolutions = match run(setup, nu, opts, opts.start == Start::Periodic)? {
         Ok(sim) => return Ok(sim),
@@ -623,16 +624,18 @@ fn run(
     // shooting correction of the periodic start (see [`Shooting`]).
     let mut shooting = shoot.then(|| Shooting::new(&nm, per_rev));
     let mut rev_start = (st.q, st.v);
-    let mut prev: Option<Vec<Vec<(f64, f64)>>> = None;
     // change of the harmonics between the last two compared revolutions (N), for the
     // report
     let mut last_change = f64::INFINITY;
     // revolutions in a row (the last one included) that agree with the one before
     let mut agreeing = 0usize;
-    // the harmonics of the revolutions since the start or the last jump, and the period
-    // (revolutions) of the steady state found
+    // the harmonics of the revolutions since the start or the last jump (the last one
+    // is what the next is compared with), and the period (revolutions) of the steady
+    // state found
     let mut cycle: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
     let mut period = 1;
+    // the analysed window of a steady state of `p` revolutions: whole cycles
+    let analysed = |p: usize| opts.analyse_revolutions.div_ceil(p) * p;
     let mut done = false;
     let mut rev = 0;
     let mut step = 0usize;
@@ -686,7 +689,7 @@ fn run(
             }
             diff
         };
-        agreeing = match &prev {
+        agreeing = match cycle.last() {
             Some(p) => {
                 let diff = change(&cur, p);
                 last_change = diff;
@@ -694,7 +697,6 @@ fn run(
             }
             None => 0,
         };
-        prev = Some(cur.clone());
         cycle.push(cur);
         if rev >= 3 && agreeing >= opts.analyse_revolutions {
             done = true;
@@ -707,7 +709,7 @@ fn run(
         // cycle before it each agree with the revolution a period earlier.
         if agreeing == 0 && last_change <= CYCLE_CHANGE * allowed {
             let found = (2..=MAX_PERIOD).find(|&p| {
-                let window = opts.analyse_revolutions.div_ceil(p) * p;
+                let window = analysed(p);
                 let n = cycle.len();
                 n >= window + 2 * p
                     && (n - window - p..n).all(|i| change(&cycle[i], &cycle[i - p]) <= allowed)
@@ -768,7 +770,6 @@ fn run(
                 }
                 sh.jumps += 1;
                 // never compare across the jump
-                prev = None;
                 cycle.clear();
             }
         }
@@ -781,10 +782,9 @@ fn run(
             residual: last_change,
         });
     }
-    let analysed = opts.analyse_revolutions.div_ceil(period) * period;
-    let s = rev - analysed;
+    let s = rev - analysed(period);
     let a = s * per_rev;
-    let b = a + analysed * per_rev;
+    let b = a + analysed(period) * per_rev;
     let window = |v: &Vec<f64>| v[a..b].to_vec();
     let fx = window(&hist[0]);
     let fz = window(&hist[1]);

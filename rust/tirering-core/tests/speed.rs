@@ -10,7 +10,7 @@ use tirering_core::contact::{
     ContactOptions, ContactSolution, Control, RollingRadius, Speed, solve_contact,
     solve_contact_nested,
 };
-use tirering_core::linear::{Expansion, LinearModel};
+use tirering_core::linear::{Expansion, LinearModel, LinearResponse};
 use tirering_core::machine::{Direction, Machine};
 use tirering_core::nonuniformity::{Fourier, NonUniformity, Unbalance};
 use tirering_core::rolling::{RollingOptions, Simulation, Start, simulate};
@@ -476,6 +476,30 @@ fn mean_of_a_runout_trace_shifts_the_mean_force_in_both_solvers() {
     assert!(close(h0, h1, 0.01, 0.0), "{h0} {h1}");
 }
 
+/// 15 g of unbalance at the high point of a 0.2 mm first-order run-out.
+fn unbalance_and_runout() -> NonUniformity {
+    NonUniformity {
+        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 0.0,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    }
+}
+
+/// The linear model's response of a fresh setup of `tire` at 4 kN (default options).
+fn fresh_response(tire: &Tire, speed: f64, nu: &NonUniformity) -> LinearResponse {
+    LinearModel::new(
+        &Setup::new(tire, 4000.0, speed, &ContactOptions::default()).unwrap(),
+        10,
+    )
+    .unwrap()
+    .response(nu)
+    .unwrap()
+}
+
 #[test]
 fn first_order_expansion_in_tire_fields_matches_fresh_setups_to_second_order() {
     let tire = Tire::paper_205_55r16();
@@ -487,15 +511,7 @@ fn first_order_expansion_in_tire_fields_matches_fresh_setups_to_second_order() {
     ];
     let speed = 120.0 / 3.6;
     let expansion = Expansion::new(&tire, 4000.0, speed, 10, &fields, &opts).unwrap();
-    let nu = NonUniformity {
-        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
-        unbalance: Some(Unbalance {
-            mass: 0.015,
-            angle: 0.0,
-            radius: None,
-        }),
-        ..NonUniformity::uniform()
-    };
+    let nu = unbalance_and_runout();
     let mut errors = Vec::new();
     for f in [0.04, 0.02] {
         let rel = [f, -0.5 * f, 0.7 * f];
@@ -503,15 +519,9 @@ fn first_order_expansion_in_tire_fields_matches_fresh_setups_to_second_order() {
         for (name, x) in fields.iter().zip(&rel) {
             t.set(name, tire.get(name).unwrap() * (1.0 + x)).unwrap();
         }
-        let fresh = LinearModel::new(&Setup::new(&t, 4000.0, speed, &opts).unwrap(), 10)
-            .unwrap()
-            .response(&nu)
-            .unwrap();
+        let fresh = fresh_response(&t, speed, &nu);
         let expanded = expansion.model(&rel).unwrap().response(&nu).unwrap();
-        let base = LinearModel::new(&Setup::new(&tire, 4000.0, speed, &opts).unwrap(), 10)
-            .unwrap()
-            .response(&nu)
-            .unwrap();
+        let base = fresh_response(&tire, speed, &nu);
         let change = (fresh.fz.1[0].amplitude - base.fz.1[0].amplitude).abs();
         let err = (fresh.fz.1[0].amplitude - expanded.fz.1[0].amplitude).abs();
         assert!(
@@ -545,24 +555,8 @@ fn expansion_in_the_radius_differentiates_the_tire_not_the_grid() {
     let speed = 60.0 / 3.6;
     let fields = vec!["R".to_string()];
     let expansion = Expansion::new(&tire, 4000.0, speed, 10, &fields, &opts).unwrap();
-    let nu = NonUniformity {
-        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
-        unbalance: Some(Unbalance {
-            mass: 0.015,
-            angle: 0.0,
-            radius: None,
-        }),
-        ..NonUniformity::uniform()
-    };
-    let h1 = |t: &Tire| {
-        LinearModel::new(&Setup::new(t, 4000.0, speed, &opts).unwrap(), 10)
-            .unwrap()
-            .response(&nu)
-            .unwrap()
-            .fz
-            .1[0]
-            .amplitude
-    };
+    let nu = unbalance_and_runout();
+    let h1 = |t: &Tire| fresh_response(t, speed, &nu).fz.1[0].amplitude;
     let base = h1(&tire);
     // (within 0.25 % of R: further off, the answer of the exact path itself jumps by
     // ~0.7 % every 0.5 % of R, a bistable edge node landing on the other branch)

@@ -187,6 +187,22 @@ struct Driver<'a> {
 }
 
 /// Failure of one evaluation at a given loaded radius, before being named.
+/// A converged evaluation's road, or why its contact is not usable: at the window edge
+/// or bottomed out.
+fn usable(
+    problem: &ContactProblem,
+    road: Road,
+    state: &ContactState,
+) -> std::result::Result<Road, EvalFailure> {
+    if problem.edges(&road, state).is_none() {
+        Err(EvalFailure::Edge)
+    } else if problem.bottomed(&road, state) {
+        Err(EvalFailure::BottomOut)
+    } else {
+        Ok(road)
+    }
+}
+
 #[derive(Debug, Clone)]
 enum EvalFailure {
     NoContact,
@@ -282,13 +298,7 @@ impl<'a> Driver<'a> {
         self.total_iterations += report.iterations;
         self.last_iterations = report.iterations;
         self.last_residual = problem.residual(&road, state);
-        Some(if problem.edges(&road, state).is_none() {
-            Err(EvalFailure::Edge)
-        } else if problem.bottomed(&road, state) {
-            Err(EvalFailure::BottomOut)
-        } else {
-            Ok(road)
-        })
+        Some(usable(problem, road, state))
     }
 
     /// Solve at a loaded radius, with R_e solved or given; returns the road used.
@@ -342,11 +352,7 @@ impl<'a> Driver<'a> {
                 }
             }
         }
-        check(state, &road)?;
-        if problem.bottomed(&road, state) {
-            return Err(EvalFailure::BottomOut);
-        }
-        Ok(road)
+        usable(problem, road, state)
     }
 }
 
