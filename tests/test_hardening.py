@@ -52,18 +52,34 @@ def test_runout_high_point_at_contact_centre_rolls_like_the_fast_solver(tire, an
         (lambda t: _tirering.solve_contact(t, load=4000.0, max_iterations=10**9), "max_iterations"),
         (lambda t: _tirering.solve_contact(t, load=4000.0, window=2.0), "window"),
         (lambda t: _tirering.rolling_setup(t, 4000.0, 10.0, n_max=5), "n_max"),
-        (lambda t: _tirering.simulate_cases(t, 4000.0, 10.0, [{}], dt=1e-9), "dt"),
-        (lambda t: _tirering.simulate_cases(t, 4000.0, 10.0, [{}], n_harmonics=51), "n_harmonics"),
         (
-            lambda t: _tirering.simulate_cases(t, 4000.0, 10.0, [{}], revolutions=10**12),
+            lambda t: _tirering.simulate_cases(
+                t, 4000.0, 10.0, [_tirering.NonUniformity()], dt=1e-9
+            ),
+            "dt",
+        ),
+        (
+            lambda t: _tirering.simulate_cases(
+                t, 4000.0, 10.0, [_tirering.NonUniformity()], n_harmonics=51
+            ),
+            "n_harmonics",
+        ),
+        (
+            lambda t: _tirering.simulate_cases(
+                t, 4000.0, 10.0, [_tirering.NonUniformity()], revolutions=10**12
+            ),
             "revolutions",
         ),
         (
-            lambda t: _tirering.simulate_cases(t, 4000.0, 10.0, [{}], max_revolutions=10**12),
+            lambda t: _tirering.simulate_cases(
+                t, 4000.0, 10.0, [_tirering.NonUniformity()], max_revolutions=10**12
+            ),
             "max_revolutions",
         ),
         (
-            lambda t: _tirering.linear_response(t, 4000.0, 10.0, {}, n_harmonics=10**6),
+            lambda t: _tirering.linear_response(
+                t, 4000.0, 10.0, _tirering.NonUniformity(), n_harmonics=10**6
+            ),
             "n_harmonics",
         ),
         (lambda t: _tirering.montecarlo_batch(t, 4000.0, [10.0], {}, 1, 0, 10**12), "stop"),
@@ -103,13 +119,13 @@ def test_nan_inputs_are_parameter_errors(tire):
 
 def test_convergence_error_residual_is_finite(tire):
     """Defect #3: ConvergenceError.residual could be NaN (steady state not reached)."""
+    case = _tirering.NonUniformity(unbalance_mass=0.015)
     (_, runs) = _tirering.simulate_cases(
-        tire, 4000.0, 20.0, [{"unbalance_mass": 0.015}], max_revolutions=3, steady_tol=1e-12
+        tire, 4000.0, 20.0, [case], max_revolutions=3, steady_tol=1e-12
     )
-    e = runs[0]["exception"]
+    e = runs[0]
     assert isinstance(e, tr.ConvergenceError)
     assert math.isfinite(e.residual) and e.residual > 0.0
-    assert runs[0]["kind"] == "NoConvergence" and runs[0]["parameter"] is None
 
 
 @pytest.mark.parametrize("load", [1e6, 3e4])
@@ -167,9 +183,9 @@ _CHILD = textwrap.dedent(
     try:
         if job == "simulate":
             # 10 km/h with dt = 1e-6 s: ~7.4e5 steps per revolution, >= 3.7e6 in all
-            case = {"unbalance_mass": 0.015}
+            case = _tirering.NonUniformity(unbalance_mass=0.015)
             _, runs = _tirering.simulate_cases(tire, 4000.0, 10 / 3.6, [case], dt=1e-6)
-            print("finished", runs[0]["ok"], flush=True)
+            print("finished", type(runs[0]).__name__, flush=True)
         else:
             # a study evaluated by time stepping: 6400 samples, minutes in all
             study = {"unbalance_mass": ("uniform", 0.0, 0.02)}

@@ -26,7 +26,9 @@ def _calls(t):
         "solve_contact": lambda **kw: _tirering.solve_contact(t, load=4000.0, **kw),
         "rolling_setup": lambda **kw: _tirering.rolling_setup(t, 4000.0, 10.0, **kw),
         "simulate_cases": lambda **kw: _tirering.simulate_cases(t, 4000.0, 10.0, [], **kw),
-        "linear_response": lambda **kw: _tirering.linear_response(t, 4000.0, 10.0, {}, **kw),
+        "linear_response": lambda **kw: _tirering.linear_response(
+            t, 4000.0, 10.0, _tirering.NonUniformity(), **kw
+        ),
         "montecarlo_batch": lambda **kw: _tirering.montecarlo_batch(
             t, 4000.0, [10.0], {}, 1, 0, 1, **kw
         ),
@@ -87,24 +89,25 @@ def test_omitted_none_and_explicit_defaults_give_the_same_solution(tire):
     explicit = _tirering.solve_contact(tire, load=4000.0, **_tirering.CONTACT_DEFAULTS)
     nones = _tirering.solve_contact(tire, load=4000.0, **dict.fromkeys(_tirering.CONTACT_DEFAULTS))
     for other in (explicit, nones):
-        assert other["fz"] == base["fz"] and np.array_equal(other["phi"], base["phi"])
+        assert other.fz == base.fz and np.array_equal(other.phi, base.phi)
     coarse = _tirering.solve_contact(tire, load=4000.0, node_spacing=0.004)
-    assert len(coarse["phi"]) < len(base["phi"])
+    assert len(coarse.phi) < len(base.phi)
     # the contact resultant balances the load whatever the grid
-    assert coarse["fz"] == pytest.approx(4000.0, rel=1e-9)
+    assert coarse.fz == pytest.approx(4000.0, rel=1e-9)
 
 
 def test_time_stepping_options_are_read(tire):
     """``n_harmonics`` and ``periodic_start`` reach the core (harmonic count; the
     static start needs more revolutions than the periodic one)."""
-    case = {"unbalance_mass": 0.02}
+    case = _tirering.NonUniformity(unbalance_mass=0.02)
     _, (fast,) = _tirering.simulate_cases(tire, 4000.0, 20.0, [case], n_harmonics=3)
-    assert len(fast["fz_amplitude"]) == 3
+    assert len(fast.fz_harmonics.amplitude) == 3
     _, (slow,) = _tirering.simulate_cases(
         tire, 4000.0, 20.0, [case], n_harmonics=3, periodic_start=False
     )
-    assert slow["first_analysed"] > fast["first_analysed"]
-    assert slow["fz_amplitude"][0] == pytest.approx(fast["fz_amplitude"][0], rel=1e-3)
+    assert slow.first_analysed > fast.first_analysed
+    amp = slow.fz_harmonics.amplitude[0]
+    assert amp == pytest.approx(fast.fz_harmonics.amplitude[0], rel=1e-3)
 
 
 @pytest.mark.parametrize(
@@ -205,18 +208,18 @@ def test_linear_model_cache_is_bounded_and_hits_do_not_grow_it():
         kw = dict({COARSE!r}, n_harmonics=1)
         size = T.MODEL_CACHE_SIZE
         counts = [T._model_cache_len()]
-        T.linear_response(t, 4000.0, 20.0, {{}}, **kw)
+        T.linear_response(t, 4000.0, 20.0, T.NonUniformity(), **kw)
         counts.append(T._model_cache_len())
-        T.linear_response(t, 4000.0, 20.0, {{"unbalance_mass": 0.01}}, **kw)  # same model
+        T.linear_response(t, 4000.0, 20.0, T.NonUniformity(unbalance_mass=0.01), **kw)  # same model
         counts.append(T._model_cache_len())
-        T.linear_response(t, 4100.0, 20.0, {{}}, **kw)  # another load: another model
+        T.linear_response(t, 4100.0, 20.0, T.NonUniformity(), **kw)  # another load: another model
         counts.append(T._model_cache_len())
         speeds = [21.0 + 0.1 * i for i in range(size + 6)]
         T.montecarlo_batch(t, 4000.0, speeds, {{}}, 1, 0, 1, **kw)
         counts.append(T._model_cache_len())
         T.montecarlo_batch(t, 4000.0, speeds[-3:], {{}}, 1, 0, 1, **kw)  # recent: hits
         counts.append(T._model_cache_len())
-        T.linear_response(t, 4000.0, 99.0, {{}}, **kw)  # new: evicts the oldest
+        T.linear_response(t, 4000.0, 99.0, T.NonUniformity(), **kw)  # new: evicts the oldest
         counts.append(T._model_cache_len())
         print(size, *counts)
         """

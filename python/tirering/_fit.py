@@ -259,16 +259,18 @@ class _Model:
     def _ring(self, tire: Tire, load: float, speed_kmh: float, tangent: bool) -> dict[str, float]:
         spin: dict[str, float] = {"speed": speed_kmh * KMH} if speed_kmh else {"omega": 0.0}
         c = self._call(_tirering.solve_contact, tire, load=load, **spin)
-        out = {k: float(c[k]) for k in ("deflection", "contact_length", "effective_radius")}
+        out = {
+            k: float(getattr(c, k)) for k in ("deflection", "contact_length", "effective_radius")
+        }
         if tangent:
-            om = {"omega": float(c["omega"])}
+            om = {"omega": float(c.omega)}
             up = self._call(
-                _tirering.solve_contact, tire, loaded_radius=c["loaded_radius"] + _RING_STEP, **om
+                _tirering.solve_contact, tire, loaded_radius=c.loaded_radius + _RING_STEP, **om
             )
             down = self._call(
-                _tirering.solve_contact, tire, loaded_radius=c["loaded_radius"] - _RING_STEP, **om
+                _tirering.solve_contact, tire, loaded_radius=c.loaded_radius - _RING_STEP, **om
             )
-            out["vertical_stiffness"] = (down["fz"] - up["fz"]) / (2 * _RING_STEP)
+            out["vertical_stiffness"] = (down.fz - up.fz) / (2 * _RING_STEP)
         return out
 
     def values(self, tire: Tire) -> np.ndarray:

@@ -60,6 +60,12 @@ class ContactResult:
     f_t: np.ndarray = field(repr=False)
     active: np.ndarray = field(repr=False)
 
+    @classmethod
+    def from_core(cls, solution: _tirering.ContactSolution, width: float) -> ContactResult:
+        """The result of the core's solution (every field read by its name) on a ring
+        of ``width`` (m)."""
+        return cls(width=width, **units.core_fields(cls, solution, exclude=("width",)))
+
     @property
     def x(self) -> np.ndarray:
         """Arc position of each node's stuck tip along the road (or the drum surface)
@@ -169,7 +175,7 @@ def solve_contact(
         raise parameter_error("tread_moment", tread_moment, "True or False")
     if method not in METHODS:
         raise parameter_error("method", method, f"one of {METHODS}")
-    d = _tirering.solve_contact(
+    solution = _tirering.solve_contact(
         tire,
         window=units.window(window),
         node_spacing=units.node_spacing(node_spacing),
@@ -180,7 +186,7 @@ def solve_contact(
         method=method,
         **kwargs,
     )
-    return ContactResult(width=tire.b, **d)
+    return ContactResult.from_core(solution, tire.b)
 
 
 def load_deflection(

@@ -92,25 +92,26 @@ class Case:
                 f" static deflection {deflection:.4g} m at {load:g} N{hint}",
             )
 
-    def to_core(self) -> dict[str, Any]:
-        """The case as the dict the core reads."""
-        d: dict[str, Any] = {
+    @property
+    def nonuniformity(self) -> _tirering.NonUniformity:
+        """The case as the core's typed :class:`~tirering._tirering.NonUniformity`."""
+        kw: dict[str, Any] = {
             "counterbalance": self.counterbalance,
             "mounting_angle": self.mounting_angle,
         }
         for key, series in (
             ("runout", self.runout),
-            ("rim", self.rim_runout),
+            ("rim_runout", self.rim_runout),
             ("stiffness", self.stiffness_variation),
         ):
             if series is not None:
-                d[f"{key}_cos"] = list(series.cos)
-                d[f"{key}_sin"] = list(series.sin)
+                kw[f"{key}_cos"] = list(series.cos)
+                kw[f"{key}_sin"] = list(series.sin)
         if self.unbalance is not None:
-            d["unbalance_mass"] = self.unbalance.mass
-            d["unbalance_angle"] = self.unbalance.angle
-            d["unbalance_radius"] = self.unbalance.radius
-        return d
+            kw["unbalance_mass"] = self.unbalance.mass
+            kw["unbalance_angle"] = self.unbalance.angle
+            kw["unbalance_radius"] = self.unbalance.radius
+        return _tirering.NonUniformity(**kw)
 
 
 @functools.lru_cache(maxsize=32)
@@ -218,6 +219,20 @@ class SimulationResult(_Harmonics):
         (``omega`` is signed, < 0 in reverse)."""
         return abs(self.omega) * self.time
 
+    @classmethod
+    def from_core(
+        cls, speed_kmh: float, setup: _tirering.StaticSetup, sim: _tirering.Simulation
+    ) -> SimulationResult:
+        """The result of the core's run ``sim`` on ``setup`` at ``speed_kmh``."""
+        harm, pp = _harmonics_of(sim)
+        spindle = {
+            key: getattr(setup, key)
+            for key in ("loaded_radius", "effective_radius", "drum_radius", "direction")
+        }
+        exclude = ("speed_kmh", *spindle)
+        fields = units.core_fields(cls, sim, exclude=exclude)
+        return cls(speed_kmh=speed_kmh, _harm=harm, _pp=pp, **fields, **spindle)
+
     def summary(self, n: int | None = None) -> dict[str, float]:
         """:meth:`_Harmonics.summary` with ``omega`` (rad/s) after ``speed_kmh``."""
         row = super().summary(n)
@@ -296,47 +311,18 @@ def _load(load: Any) -> float:
     return require_real("load", load, "finite and > 0 N", lambda v: v > 0)
 
 
-def _harmonics_of(d: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, float]]:
-    """Harmonics (mean, amplitudes, phases) and overall peak-to-peak from a core dict."""
-    harm = {s: (d[f"{s}_mean"], d[f"{s}_amplitude"], d[f"{s}_phase"]) for s in SIGNALS}
-    pp = dict(zip(("fx", "fz", "my"), (float(x) for x in d["peak_to_peak"]), strict=True))
+def _harmonics_of(
+    core: _tirering.Simulation | _tirering.LinearResponse,
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Harmonics (mean, amplitudes, phases) and overall peak-to-peak per signal from a
+    core result's ``{signal}_harmonics``."""
+    harm: dict[str, Any] = {}
+    pp: dict[str, float] = {}
+    for s in SIGNALS:
+        h = getattr(core, f"{s}_harmonics")
+        harm[s] = (h.mean, h.amplitude, h.phase)
+        pp[s] = h.peak_to_peak
     return harm, pp
-
-
-def _result(speed_kmh: float, setup: Mapping[str, Any], d: Mapping[str, Any]) -> SimulationResult:
-    harm, pp = _harmonics_of(d)
-    return SimulationResult(
-        speed_kmh=speed_kmh,
-        omega=d["omega"],
-        dt=d["dt"],
-        steps_per_rev=d["steps_per_rev"],
-        revolutions=d["revolutions"],
-        first_analysed=d["first_analysed"],
-        shooting_jumps=d["shooting_jumps"],
-        period=d["period"],
-        discarded_revolutions=d["discarded_revolutions"],
-        highest_mode_hz=d["highest_mode_hz"],
-        dt_max=d["dt_max"],
-        loaded_radius=setup["loaded_radius"],
-        effective_radius=setup["effective_radius"],
-        time=d["time"],
-        fx=d["fx"],
-        fz=d["fz"],
-        my=d["my"],
-        x_b=d["x_b"],
-        z_b=d["z_b"],
-        theta_b=d["theta_b"],
-        history_time=d["history_time"],
-        history_fz=d["history_fz"],
-        history_fx=d["history_fx"],
-        _harm=harm,
-        _pp=pp,
-        iterations_per_step=d["iterations_per_step"],
-        refreshes=d["refreshes"],
-        stepping_seconds=d["stepping_seconds"],
-        drum_radius=setup["drum_radius"],
-        direction=setup["direction"],
-    )
 
 
 def simulate_cases(
@@ -407,20 +393,19 @@ def _run_cases(
         except ParameterError as e:
             checked.append(e)
     valid = [c for c in checked if isinstance(c, Case)]
-    out: list[dict[str, Any]] = []
-    setup: Mapping[str, Any] = {}
-    if valid:
-        setup, out = _tirering.simulate_cases(
-            tire, load, speed * KMH, [c.to_core() for c in valid], **opts, **mach
-        )
+    if not valid:
+        return [c for c in checked if isinstance(c, Exception)]
+    setup, out = _tirering.simulate_cases(
+        tire, load, speed * KMH, [c.nonuniformity for c in valid], **opts, **mach
+    )
     results = iter(out)
     return [c if isinstance(c, Exception) else _one(speed, setup, next(results)) for c in checked]
 
 
 def _one(
-    speed: float, setup: Mapping[str, Any], d: Mapping[str, Any]
+    speed: float, setup: _tirering.StaticSetup, r: _tirering.Simulation | Exception
 ) -> SimulationResult | Exception:
-    return _result(speed, setup, d) if d["ok"] else d["exception"]
+    return r if isinstance(r, Exception) else SimulationResult.from_core(speed, setup, r)
 
 
 def simulate(
@@ -635,6 +620,16 @@ class StaticState:
     drum_radius: float | None = None
     direction: str = "forward"
 
+    @classmethod
+    def from_core(
+        cls, speed_kmh: float, free_radius: float, setup: _tirering.StaticSetup
+    ) -> StaticState:
+        """The state of the core's ``setup`` at ``speed_kmh`` of a tire of unloaded
+        radius ``free_radius`` (m)."""
+        fields = units.core_fields(cls, setup, exclude=("speed_kmh", "deflection"))
+        deflection = free_radius - setup.loaded_radius
+        return cls(speed_kmh=speed_kmh, deflection=deflection, **fields)
+
     @property
     def speed(self) -> float:
         """Speed (m/s)."""
@@ -677,7 +672,7 @@ def static_state(
     machine given (``load`` defaults to the machine's, else 4000 N)."""
     mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     speed = units.speed_kmh(speed_kmh, allow_zero=True)
-    d = _tirering.rolling_setup(
+    setup = _tirering.rolling_setup(
         units.tire(tire),
         _load(load),
         speed * KMH,
@@ -686,22 +681,7 @@ def static_state(
         node_spacing=units.node_spacing(node_spacing),
         **mach,
     )
-    return StaticState(
-        load=float(d["load"]),
-        speed_kmh=speed,
-        omega=float(d["omega"]),
-        loaded_radius=float(d["loaded_radius"]),
-        effective_radius=float(d["effective_radius"]),
-        deflection=tire.free_radius - float(d["loaded_radius"]),
-        contact_length=float(d["contact_length"]),
-        tangent_vertical_stiffness=float(d["tangent_vertical_stiffness"]),
-        q0=d["q0"],
-        contact_force=d["contact_force"],
-        jacobian=d["jacobian"],
-        coupled_frequencies_hz=d["coupled_frequencies_hz"],
-        drum_radius=d["drum_radius"],
-        direction=d["direction"],
-    )
+    return StaticState.from_core(speed, tire.free_radius, setup)
 
 
 @dataclass(frozen=True, eq=False)
@@ -723,10 +703,10 @@ def _steady(
     machine: Mapping[str, Any],
 ) -> SteadyHarmonics:
     case.check(tire, load)
-    d = _tirering.linear_response(
-        tire, load, speed * KMH, case.to_core(), n_harmonics=n_harmonics, **machine
+    r = _tirering.linear_response(
+        tire, load, speed * KMH, case.nonuniformity, n_harmonics=n_harmonics, **machine
     )
-    harm, pp = _harmonics_of(d)
+    harm, pp = _harmonics_of(r)
     return SteadyHarmonics(speed, harm, pp)
 
 

@@ -8,6 +8,7 @@ instead of being guessed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -63,6 +64,17 @@ def angle(name: str, value: Any = None, degrees: Any = None) -> float:
             f" or {math.radians(v):.6g} rad)",
         )
     return v
+
+
+def core_fields(cls: Any, core: object, exclude: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The values of the dataclass ``cls``'s public fields read from the same-named
+    getters of a core result pyclass (the one place a result crosses the seam; a
+    field the core adds appears by adding it to ``cls``)."""
+    return {
+        f.name: getattr(core, f.name)
+        for f in dataclasses.fields(cls)
+        if f.init and not f.name.startswith("_") and f.name not in exclude
+    }
 
 
 def length_hint(value: float) -> str:

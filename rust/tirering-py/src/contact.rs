@@ -4,8 +4,9 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Options, Out, detached};
+use crate::convert::{Options, detached};
 use crate::error::{IntoPyResult, to_pyerr};
+use crate::results::ContactSolution;
 use crate::tire::tire_from_py;
 use nalgebra::Vector3;
 use tirering_core::Error;
@@ -18,8 +19,8 @@ use tirering_core::machine::Machine;
 /// Exactly one of `load` (N) and `loaded_radius` (m); at most one of `omega` (rad/s)
 /// and `speed` (m/s, omega = V/R_e as a fixed point). `effective_radius` prescribes
 /// R_e instead of solving it. `**options` are the contact keywords of
-/// `CONTACT_DEFAULTS` (a keyword set to None keeps its default). Returns a dict of
-/// numpy arrays and scalars.
+/// `CONTACT_DEFAULTS` (a keyword set to None keeps its default). Returns a
+/// `ContactSolution`.
 #[pyfunction]
 #[pyo3(signature = (tire, *, load=None, loaded_radius=None, omega=None, speed=None,
     effective_radius=None, **options))]
@@ -33,7 +34,7 @@ pub fn solve_contact<'py>(
     speed: Option<f64>,
     effective_radius: Option<f64>,
     options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<ContactSolution> {
     let t = tire_from_py(tire)?;
     let kw = Options::new(py, options)?;
     let opts = kw.contact()?;
@@ -69,37 +70,7 @@ pub fn solve_contact<'py>(
     let s = detached(py, || {
         contact::solve_contact(&t, control, rolling, speed, &opts)
     })?;
-    let out = Out::new(py);
-    out.array("phi", s.phi)?
-        .array("u_b", s.u_b)?
-        .array("v_b", s.v_b)?
-        .array("beta", s.beta)?
-        .array("u_s", s.u_s)?
-        .array("v_s", s.v_s)?
-        .array("f_n", s.f_n)?
-        .array("f_t", s.f_t)?
-        .array("line_load", s.line_load)?
-        .array("active", s.active)?
-        .scalars(&[
-            ("ds", s.ds),
-            ("fz", s.fz),
-            ("fx", s.fx),
-            ("my", s.my),
-            ("omega", s.omega),
-            ("loaded_radius", s.loaded_radius),
-            ("effective_radius", s.effective_radius),
-            ("deflection", s.deflection),
-            ("contact_length", s.contact_length),
-            ("phi_entry", s.phi_entry),
-            ("phi_exit", s.phi_exit),
-            ("entry_shear", s.entry_shear),
-            ("residual", s.residual),
-        ])?
-        .set("drum_radius", s.drum_radius)?
-        .set("direction", s.direction.name())?
-        .set("iterations", s.iterations)?
-        .set("total_iterations", s.total_iterations)?;
-    Ok(out.into_dict())
+    Ok(ContactSolution::from_core(py, s))
 }
 
 /// Type of a pair of numpy vectors.

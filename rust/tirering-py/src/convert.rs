@@ -1,5 +1,5 @@
-//! Conversion helpers shared by the binding files: building result dicts of numpy
-//! arrays and scalars, dense matrices, harmonics, and the keyword options
+//! Conversion helpers shared by the binding files: small result dicts of numpy
+//! arrays and scalars, dense matrices, and the keyword options
 //! (`**options`) every solver call takes, read into the core's option structs so
 //! that their defaults are written once, in the core (`ContactOptions::default()`,
 //! `RollingOptions::default()`), and exported as `CONTACT_DEFAULTS` /
@@ -13,7 +13,6 @@ use pyo3::types::PyDict;
 use tirering_core::contact::{ContactOptions, Method};
 use tirering_core::machine::Direction;
 use tirering_core::rolling::{RollingOptions, Start};
-use tirering_core::uniformity::Harmonic;
 
 /// A result dict under construction: `Out::new(py).array("phi", v)?.scalar("fz", x)?`.
 pub struct Out<'py> {
@@ -64,19 +63,6 @@ impl<'py> Out<'py> {
     pub fn matrix(&self, key: &str, rows: &[Vec<f64>], ncols: usize) -> PyResult<&Self> {
         self.dict.set_item(key, matrix(self.py, rows, ncols)?)?;
         Ok(self)
-    }
-
-    /// `{name}_mean`, `{name}_amplitude`, `{name}_phase` of one signal's harmonics.
-    pub fn harmonics(&self, name: &str, mean: f64, h: &[Harmonic]) -> PyResult<&Self> {
-        self.dict.set_item(format!("{name}_mean"), mean)?;
-        self.array(
-            &format!("{name}_amplitude"),
-            h.iter().map(|x| x.amplitude).collect(),
-        )?;
-        self.array(
-            &format!("{name}_phase"),
-            h.iter().map(|x| x.phase).collect(),
-        )
     }
 
     /// The finished dict.

@@ -1,13 +1,14 @@
 //! `tirering._tirering`: thin pyo3 bindings of `tirering-core`.
 //!
 //! Each function extracts its inputs, releases the GIL around the Rust work
-//! (`py.detach`) and returns numpy arrays and plain dicts; the public Python API in
-//! `python/tirering/` shapes them into dataclasses and DataFrames. Errors go through
+//! (`py.detach`) and returns numpy arrays or the typed result pyclasses of
+//! [`results`] (frozen, typed getters); the public Python API in `python/tirering/`
+//! shapes them into dataclasses and DataFrames. Errors go through
 //! [`error::to_pyerr`] only.
 //!
 //! One file per domain: [`tire`], [`modal`], [`contact`], [`rolling`], [`linear`]
-//! (the fast solver and its model cache), [`montecarlo`]; [`convert`] holds the
-//! dict/array helpers and [`error`] the one error map.
+//! (the fast solver and its model cache), [`montecarlo`]; [`results`] the typed
+//! case and results, [`convert`] the option readers and array helpers and [`error`] the one error map.
 
 mod contact;
 mod convert;
@@ -15,6 +16,7 @@ mod error;
 mod linear;
 mod modal;
 mod montecarlo;
+mod results;
 mod rolling;
 mod tire;
 
@@ -29,6 +31,12 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ParameterError", py.get_type::<ParameterError>())?;
     m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
     m.add("CORE_ERROR_VARIANTS", error::VARIANTS)?;
+    m.add_class::<results::NonUniformity>()?;
+    m.add_class::<results::SignalHarmonics>()?;
+    m.add_class::<results::ContactSolution>()?;
+    m.add_class::<results::StaticSetup>()?;
+    m.add_class::<results::Simulation>()?;
+    m.add_class::<results::LinearResponse>()?;
     m.add_function(wrap_pyfunction!(tire::validate_tire, m)?)?;
     m.add_function(wrap_pyfunction!(tire::paper_tire, m)?)?;
     m.add_function(wrap_pyfunction!(modal::modal_coefficients, m)?)?;

@@ -6,8 +6,8 @@ use std::sync::{Arc, Mutex, OnceLock};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Options, Out, detached};
-use crate::rolling::case_from_dict;
+use crate::convert::{Options, detached};
+use crate::results::{LinearResponse, NonUniformity};
 use crate::tire::tire_from_py;
 use tirering_core::Tire;
 use tirering_core::contact::ContactOptions;
@@ -118,8 +118,7 @@ pub fn linear_models(
 }
 
 /// Spindle-force harmonics of one case by the linearised frequency-domain model
-/// (SPEC-consistent with `simulate_cases`): returns a dict with fz/fx/my _mean,
-/// _amplitude, _phase and peak_to_peak [fx, fz, my]. `**options` are the contact
+/// (SPEC-consistent with `simulate_cases`): a `LinearResponse`. `**options` are the contact
 /// keywords of `CONTACT_DEFAULTS` and `n_harmonics` of `ROLLING_DEFAULTS`.
 #[pyfunction]
 #[pyo3(signature = (tire, load, speed, case, **options))]
@@ -128,15 +127,15 @@ pub fn linear_response<'py>(
     tire: &Bound<'py, PyAny>,
     load: f64,
     speed: f64,
-    case: &Bound<'py, PyDict>,
+    case: &NonUniformity,
     options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<LinearResponse> {
     let t = tire_from_py(tire)?;
     let kw = Options::new(py, options)?;
     let opts = kw.contact()?;
     let n_harmonics = kw.n_harmonics()?;
     kw.finish()?;
-    let nu = case_from_dict(case)?;
+    let nu = case.to_core();
     let r = detached(py, || -> tirering_core::Result<_> {
         t.validate()?;
         tirering_core::error::size_in(
@@ -155,10 +154,5 @@ pub fn linear_response<'py>(
         let models = linear_models(&t, load, &[speed], n_harmonics, &opts)?;
         models[0].response(&nu)
     })?;
-    let out = Out::new(py);
-    for (name, (mean, h)) in [("fz", &r.fz), ("fx", &r.fx), ("my", &r.my)] {
-        out.harmonics(name, *mean, h)?;
-    }
-    out.array("peak_to_peak", r.peak_to_peak.to_vec())?;
-    Ok(out.into_dict())
+    Ok(LinearResponse::from_core(py, &r))
 }

@@ -1,0 +1,352 @@
+//! The typed seam: the core's non-uniformity case and its results as frozen
+//! pyclasses with typed getters (`get_all`; numpy arrays for array data, built once),
+//! described in `python/tirering/_tirering.pyi` and checked by stubtest.
+//!
+//! Each class is built from its core struct in one `from_core` function; adding an
+//! output is one field here, its line in `from_core` and its line in the `.pyi`
+//! (docs/architecture.md, "Adding a field or option").
+
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+
+use tirering_core::contact::ContactSolution as CoreContact;
+use tirering_core::linear::LinearResponse as CoreLinear;
+use tirering_core::nonuniformity::{Fourier, NonUniformity as CoreCase, Unbalance};
+use tirering_core::rolling::{Setup, Simulation as CoreSimulation};
+use tirering_core::uniformity::Harmonic;
+
+use crate::convert::matrix3;
+
+/// A 1-D numpy array owned by a pyclass field.
+type Array<T> = Py<PyArray1<T>>;
+
+fn array<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> Array<T> {
+    v.into_pyarray(py).unbind()
+}
+
+/// One non-uniformity case (SPEC §5) as the core reads it: Fourier coefficients of the
+/// tread run-out, the rim run-out (at `mounting_angle`, rad) and the tread-stiffness
+/// variation, the unbalance (`unbalance_mass` kg at `unbalance_angle` rad and
+/// `unbalance_radius` m, None: the rim radius) and its counterweight. Built by
+/// `tirering.Case`; bounds are the core's, checked when a solver reads it.
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+#[derive(Clone)]
+pub struct NonUniformity {
+    /// Tread run-out cosine coefficients (m), order 0.. .
+    pub runout_cos: Vec<f64>,
+    /// Tread run-out sine coefficients (m).
+    pub runout_sin: Vec<f64>,
+    /// Rim run-out cosine coefficients (m).
+    pub rim_runout_cos: Vec<f64>,
+    /// Rim run-out sine coefficients (m).
+    pub rim_runout_sin: Vec<f64>,
+    /// Rim angle at tire material angle 0 (rad).
+    pub mounting_angle: f64,
+    /// Relative tread-stiffness variation cosine coefficients.
+    pub stiffness_cos: Vec<f64>,
+    /// Relative tread-stiffness variation sine coefficients.
+    pub stiffness_sin: Vec<f64>,
+    /// Unbalance mass (kg; 0 with no `unbalance_radius`: no unbalance).
+    pub unbalance_mass: f64,
+    /// Material angle of the unbalance (rad).
+    pub unbalance_angle: f64,
+    /// Radius of the unbalance (m), None: the rim radius R_c.
+    pub unbalance_radius: Option<f64>,
+    /// A rim counterweight opposite the unbalance.
+    pub counterbalance: bool,
+}
+
+#[pymethods]
+impl NonUniformity {
+    #[new]
+    #[pyo3(signature = (*, runout_cos=vec![], runout_sin=vec![], rim_runout_cos=vec![],
+        rim_runout_sin=vec![], mounting_angle=0.0, stiffness_cos=vec![], stiffness_sin=vec![],
+        unbalance_mass=0.0, unbalance_angle=0.0, unbalance_radius=None, counterbalance=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        runout_cos: Vec<f64>,
+        runout_sin: Vec<f64>,
+        rim_runout_cos: Vec<f64>,
+        rim_runout_sin: Vec<f64>,
+        mounting_angle: f64,
+        stiffness_cos: Vec<f64>,
+        stiffness_sin: Vec<f64>,
+        unbalance_mass: f64,
+        unbalance_angle: f64,
+        unbalance_radius: Option<f64>,
+        counterbalance: bool,
+    ) -> Self {
+        NonUniformity {
+            runout_cos,
+            runout_sin,
+            rim_runout_cos,
+            rim_runout_sin,
+            mounting_angle,
+            stiffness_cos,
+            stiffness_sin,
+            unbalance_mass,
+            unbalance_angle,
+            unbalance_radius,
+            counterbalance,
+        }
+    }
+}
+
+fn series(cos: &[f64], sin: &[f64]) -> Fourier {
+    let mut s = sin.to_vec();
+    s.resize(cos.len(), 0.0);
+    Fourier {
+        cos: cos.to_vec(),
+        sin: s,
+    }
+}
+
+impl NonUniformity {
+    /// The core's case.
+    pub fn to_core(&self) -> CoreCase {
+        // a zero mass at the rim radius is no unbalance; anything else (also a bad
+        // mass) goes to the core, which checks it
+        let mass = self.unbalance_mass;
+        let unbalance = (mass != 0.0 || self.unbalance_radius.is_some()).then_some(Unbalance {
+            mass,
+            angle: self.unbalance_angle,
+            radius: self.unbalance_radius,
+        });
+        CoreCase {
+            runout: series(&self.runout_cos, &self.runout_sin),
+            rim_runout: series(&self.rim_runout_cos, &self.rim_runout_sin),
+            mounting_angle: self.mounting_angle,
+            stiffness: series(&self.stiffness_cos, &self.stiffness_sin),
+            unbalance,
+            counterbalance: self.counterbalance,
+        }
+    }
+}
+
+/// Mean, harmonics 1..K and overall peak-to-peak of one spindle-force signal
+/// (F = mean + sum_k amplitude_k cos(k psi - phase_k)).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct SignalHarmonics {
+    /// Mean over the analysed revolutions (N or N m).
+    pub mean: f64,
+    /// A_k >= 0, k = 1..K.
+    pub amplitude: Array<f64>,
+    /// p_k in [0, 2 pi) (rad).
+    pub phase: Array<f64>,
+    /// max - min over the analysed revolutions.
+    pub peak_to_peak: f64,
+}
+
+impl SignalHarmonics {
+    fn new(py: Python<'_>, (mean, h): &(f64, Vec<Harmonic>), peak_to_peak: f64) -> Py<Self> {
+        let s = SignalHarmonics {
+            mean: *mean,
+            amplitude: array(py, h.iter().map(|x| x.amplitude).collect()),
+            phase: array(py, h.iter().map(|x| x.phase).collect()),
+            peak_to_peak,
+        };
+        // a frozen pyclass of plain data: allocation is the only failure, as for any object
+        Py::new(py, s).expect("allocating SignalHarmonics")
+    }
+}
+
+/// A converged contact solution of the standalone ring (`solve_contact`).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct ContactSolution {
+    pub phi: Array<f64>,
+    pub u_b: Array<f64>,
+    pub v_b: Array<f64>,
+    pub beta: Array<f64>,
+    pub u_s: Array<f64>,
+    pub v_s: Array<f64>,
+    pub f_n: Array<f64>,
+    pub f_t: Array<f64>,
+    pub line_load: Array<f64>,
+    pub active: Array<bool>,
+    pub ds: f64,
+    pub fz: f64,
+    pub fx: f64,
+    pub my: f64,
+    pub omega: f64,
+    pub loaded_radius: f64,
+    pub effective_radius: f64,
+    pub deflection: f64,
+    pub contact_length: f64,
+    pub phi_entry: f64,
+    pub phi_exit: f64,
+    pub entry_shear: f64,
+    pub residual: f64,
+    pub drum_radius: Option<f64>,
+    pub direction: String,
+    pub iterations: usize,
+    pub total_iterations: usize,
+}
+
+impl ContactSolution {
+    /// The pyclass of a core solution (arrays moved, not copied).
+    pub fn from_core(py: Python<'_>, s: CoreContact) -> Self {
+        ContactSolution {
+            phi: array(py, s.phi),
+            u_b: array(py, s.u_b),
+            v_b: array(py, s.v_b),
+            beta: array(py, s.beta),
+            u_s: array(py, s.u_s),
+            v_s: array(py, s.v_s),
+            f_n: array(py, s.f_n),
+            f_t: array(py, s.f_t),
+            line_load: array(py, s.line_load),
+            active: array(py, s.active),
+            ds: s.ds,
+            fz: s.fz,
+            fx: s.fx,
+            my: s.my,
+            omega: s.omega,
+            loaded_radius: s.loaded_radius,
+            effective_radius: s.effective_radius,
+            deflection: s.deflection,
+            contact_length: s.contact_length,
+            phi_entry: s.phi_entry,
+            phi_exit: s.phi_exit,
+            entry_shear: s.entry_shear,
+            residual: s.residual,
+            drum_radius: s.drum_radius,
+            direction: s.direction.name().to_string(),
+            iterations: s.iterations,
+            total_iterations: s.total_iterations,
+        }
+    }
+}
+
+/// The coupled static state of the uniform tire on the fixed spindle (SPEC §5 setup).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct StaticSetup {
+    pub load: f64,
+    /// m/s.
+    pub speed: f64,
+    pub omega: f64,
+    pub loaded_radius: f64,
+    pub effective_radius: f64,
+    pub contact_length: f64,
+    /// [x_b, z_b, theta_b].
+    pub q0: Array<f64>,
+    pub contact_force: Array<f64>,
+    pub jacobian: Py<PyArray2<f64>>,
+    pub drum_radius: Option<f64>,
+    pub direction: String,
+    /// N/m; None when not computed (the setup of a time-stepping call).
+    pub tangent_vertical_stiffness: Option<f64>,
+    /// Coupled belt frequencies (Hz), ascending; None when not computed.
+    pub coupled_frequencies_hz: Option<Array<f64>>,
+}
+
+impl StaticSetup {
+    /// The pyclass of a core setup, with the optional stiffness and frequencies.
+    pub fn from_core(
+        py: Python<'_>,
+        s: &Setup,
+        tangent_vertical_stiffness: Option<f64>,
+        coupled_frequencies_hz: Option<Vec<f64>>,
+    ) -> PyResult<Self> {
+        Ok(StaticSetup {
+            load: s.load,
+            speed: s.speed,
+            omega: s.omega,
+            loaded_radius: s.loaded_radius,
+            effective_radius: s.effective_radius,
+            contact_length: s.solution.contact_length,
+            q0: array(py, s.q0.iter().copied().collect()),
+            contact_force: array(py, s.contact_force.iter().copied().collect()),
+            jacobian: matrix3(py, &s.jacobian)?.unbind(),
+            drum_radius: s.prepared.machine.drum_radius,
+            direction: s.prepared.machine.direction.name().to_string(),
+            tangent_vertical_stiffness,
+            coupled_frequencies_hz: coupled_frequencies_hz.map(|v| array(py, v)),
+        })
+    }
+}
+
+/// A steady time-stepping run of one case (`simulate_cases`).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct Simulation {
+    pub omega: f64,
+    pub dt: f64,
+    pub steps_per_rev: usize,
+    pub revolutions: usize,
+    pub first_analysed: usize,
+    pub shooting_jumps: usize,
+    pub period: usize,
+    pub discarded_revolutions: usize,
+    pub highest_mode_hz: f64,
+    pub dt_max: f64,
+    pub iterations_per_step: f64,
+    pub refreshes: usize,
+    pub stepping_seconds: f64,
+    pub time: Array<f64>,
+    pub fx: Array<f64>,
+    pub fz: Array<f64>,
+    pub my: Array<f64>,
+    pub x_b: Array<f64>,
+    pub z_b: Array<f64>,
+    pub theta_b: Array<f64>,
+    pub history_time: Array<f64>,
+    pub history_fz: Array<f64>,
+    pub history_fx: Array<f64>,
+    pub fz_harmonics: Py<SignalHarmonics>,
+    pub fx_harmonics: Py<SignalHarmonics>,
+    pub my_harmonics: Py<SignalHarmonics>,
+}
+
+impl Simulation {
+    /// The pyclass of a core run (histories moved into numpy arrays once).
+    pub fn from_core(py: Python<'_>, r: CoreSimulation) -> Self {
+        let [pp_fx, pp_fz, pp_my] = r.peak_to_peak;
+        Simulation {
+            omega: r.omega,
+            dt: r.dt,
+            steps_per_rev: r.steps_per_rev,
+            revolutions: r.revolutions,
+            first_analysed: r.first_analysed,
+            shooting_jumps: r.shooting_jumps,
+            period: r.period,
+            discarded_revolutions: r.discarded_revolutions,
+            highest_mode_hz: r.highest_mode_hz,
+            dt_max: r.dt_max,
+            iterations_per_step: r.iterations_per_step,
+            refreshes: r.refreshes,
+            stepping_seconds: r.stepping_seconds,
+            fz_harmonics: SignalHarmonics::new(py, &r.fz_harmonics, pp_fz),
+            fx_harmonics: SignalHarmonics::new(py, &r.fx_harmonics, pp_fx),
+            my_harmonics: SignalHarmonics::new(py, &r.my_harmonics, pp_my),
+            time: array(py, r.time),
+            fx: array(py, r.fx),
+            fz: array(py, r.fz),
+            my: array(py, r.my),
+            x_b: array(py, r.x_b),
+            z_b: array(py, r.z_b),
+            theta_b: array(py, r.theta_b),
+            history_time: array(py, r.history_time),
+            history_fz: array(py, r.history_fz),
+            history_fx: array(py, r.history_fx),
+        }
+    }
+}
+
+/// Steady spindle-force harmonics of the linearised model (`linear_response`).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct LinearResponse {
+    pub fz_harmonics: Py<SignalHarmonics>,
+    pub fx_harmonics: Py<SignalHarmonics>,
+    pub my_harmonics: Py<SignalHarmonics>,
+}
+
+impl LinearResponse {
+    /// The pyclass of a core response.
+    pub fn from_core(py: Python<'_>, r: &CoreLinear) -> Self {
+        let [pp_fx, pp_fz, pp_my] = r.peak_to_peak;
+        LinearResponse {
+            fz_harmonics: SignalHarmonics::new(py, &r.fz, pp_fz),
+            fx_harmonics: SignalHarmonics::new(py, &r.fx, pp_fx),
+            my_harmonics: SignalHarmonics::new(py, &r.my, pp_my),
+        }
+    }
+}
