@@ -388,3 +388,22 @@ def test_max_revolutions_three(tire):
     assert math.isfinite(e.value.residual) and e.value.residual > 0
     one = tr.simulate(tire, 120.0, max_revolutions=3, revolutions=1, **kw)
     assert one.revolutions == 3 and one.shooting_jumps == 1 and one.first_analysed == 2
+
+
+def test_case_check_solves_nothing_for_a_small_runout(tire, monkeypatch):
+    """Case.check decides a run-out below h0 and load / k_bz (a lower bound of the
+    static deflection: the rim springs alone give it) without a contact solve; a
+    larger one is compared with the static deflection, which is above that bound."""
+    from tirering import rolling
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("Case.check solved a contact")
+
+    monkeypatch.setattr(rolling, "_static_deflection", no_solve)
+    small = tr.Runout.harmonic(0.9 * 4000.0 / tire.k_bz, 0.3)
+    tr.Case(runout=small, rim_runout=small).check(tire, 4000.0)
+    monkeypatch.undo()
+    assert rolling._static_deflection(tire, 4000.0) > 4000.0 / tire.k_bz
+    with pytest.raises(tr.ParameterError) as e:
+        tr.Case(rim_runout=tr.Runout.harmonic(0.004, 0.0)).check(tire, 500.0)
+    assert e.value.parameter == "rim_runout.amplitude"

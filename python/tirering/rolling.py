@@ -68,7 +68,10 @@ class Case:
     def check(self, tire: Tire, load: float) -> None:
         """Refuse a run-out (tread or rim) whose largest change of the radius (its mean,
         a uniform radius change, plus its deviation from the mean) is not below both the
-        tread thickness h0 and the static deflection at ``load`` (SPEC §8)."""
+        tread thickness h0 and the static deflection at ``load`` (SPEC §8). No contact
+        is solved for a run-out below h0 and load / k_bz (a lower bound of the static
+        deflection); only a larger one is compared with the flat-road static
+        deflection at rest."""
         for name, runout in (("runout", self.runout), ("rim_runout", self.rim_runout)):
             if runout is None or not runout.cos:
                 continue
@@ -76,7 +79,9 @@ class Case:
                 [abs(runout.cos[0]) + runout.deviation()]
                 + [runout.amplitude(k) for k in range(1, len(runout.cos))]
             )
-            if worst == 0.0:
+            # the static deflection exceeds the rim springs' share load / k_bz (the
+            # contact in series adds to it): below both bounds no solve is needed
+            if worst < tire.h0 and worst < load / tire.k_bz:
                 continue
             deflection = _static_deflection(tire, load)
             if worst < tire.h0 and worst < deflection:
