@@ -65,13 +65,41 @@ def _phasor(res, source, order=1):
 # ---------------------------------------------------------------- (a) time stepping
 
 
-def test_round_trip_against_time_stepping(tire):
+@pytest.fixture(scope="module")
+def sweep(tire) -> pd.DataFrame:
+    """Time stepping of the test tire at 40..200 km/h (speed_sweep's wide table)."""
+    return tr.speed_sweep(
+        tire, [40.0, 80.0, 120.0, 160.0, 200.0], LOAD, progress=False, **_sources()
+    )
+
+
+def test_model_error_covers_time_stepping(tire, sweep):
+    """Noise-free time-stepping data at 40/80/120 km/h: the fast solver's own error is
+    all there is, and the truth lies within 1.5 sd of every estimated component, with
+    the noise estimated from the residuals and with (tiny) sd columns; with 1 % / 0.01
+    rad noise on top, no component is covered by 1 sd in fewer than 55 % of 300 draws
+    (without the model-error term: 12-46 % for run-out and stiffness variation)."""
+    long = read_measurements(sweep, orders=(1,))
+    clean = long[(long.signal != "my") & (long.speed_kmh <= 120)].reset_index(drop=True)
+    for sd in ({}, {"sd_peak_to_peak": 1e-4 * clean.peak_to_peak, "sd_phase": 1e-4}):
+        res = identify(tire, clean.assign(**sd), load=LOAD)
+        for name, z in TRUTH.items():
+            est, row = _phasor(res, name)
+            assert abs(z.real - est.real) < 1.5 * row.sd_real, (name, sd.keys(), z, est, row)
+            assert abs(z.imag - est.imag) < 1.5 * row.sd_imag, (name, sd.keys(), z, est, row)
+    res = identify(tire, clean, load=LOAD)
+    for given in (True, False):
+        hits = _coverage(res, clean, TRUTH, 0.01, 0.01, 300, given, seed=7)
+        assert min(hits.values()) >= 0.55, (given, hits)
+    bare = identify(tire, clean, load=LOAD, model_error=0.0)
+    hits = _coverage(bare, clean, TRUTH, 0.01, 0.01, 300, True, seed=7)
+    assert min(hits.values()) < 0.5, hits  # the test can tell the difference
+
+
+def test_round_trip_against_time_stepping(tire, sweep):
     """Measurements from time stepping at 40/80/120 km/h (speed_sweep's wide table),
     1 % / 0.01 rad noise: sources back within 2 sd, HSU forecast at 160 and 200 km/h
     within its 2 sd and 5 % of time stepping."""
-    sweep = tr.speed_sweep(
-        tire, [40.0, 80.0, 120.0, 160.0, 200.0], LOAD, progress=False, **_sources()
-    )
     long = read_measurements(sweep, orders=(1,))
     long = long[long.signal != "my"].reset_index(drop=True)
     low = long[long.speed_kmh <= 120].copy()
@@ -108,29 +136,134 @@ def test_round_trip_against_time_stepping(tire):
 # ---------------------------------------------------------------- (b) calibration
 
 
-def test_reported_sd_is_calibrated(tire):
-    """Data from the linear model with known noise: each real component of each source
-    falls inside its reported 1 sd interval 68 +- 7 % of 200 draws."""
-    clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
-    rng = np.random.default_rng(2026)
-    rel, sd_phase = 0.02, 0.02
-    hits = {f"{n}.{p}": 0 for n in TRUTH for p in ("re", "im")}
-    n_draws = 200
-    for _ in range(n_draws):
-        m = clean.copy()
-        m["sd_peak_to_peak"] = rel * clean["peak_to_peak"]
-        m["sd_phase"] = sd_phase
-        m["peak_to_peak"] = clean["peak_to_peak"] + m["sd_peak_to_peak"] * rng.standard_normal(
-            len(m)
+def _coverage(res, clean, truth, rel, sd_phase, n_draws, given, seed):
+    """Fraction of draws whose 1-sd interval holds the true component, per source and
+    real/imaginary part, for noise of ``rel`` on the peak-to-peak and ``sd_phase`` (rad),
+    all draws solved at once on the identification's design matrix."""
+    rng = np.random.default_rng(seed)
+    pp0, ph0 = clean["peak_to_peak"].to_numpy(), clean["phase"].to_numpy()
+    pp = pp0 * (1 + rel * rng.standard_normal((n_draws, len(clean))))
+    ph = ph0 + sd_phase * rng.standard_normal((n_draws, len(clean)))
+    kw = {"sd_peak_to_peak": rel * pp0[None], "sd_phase": sd_phase} if given else {}
+    out = res.refit(pp, ph, **kw)
+    z = np.array([truth[n] for n in res.sources.source])
+    return {
+        f"{n}.{part}": float(
+            np.mean(np.abs(out[part] - getattr(z, part))[:, i] < out[f"sd_{part}"][:, i])
         )
-        m["phase"] = clean["phase"] + sd_phase * rng.standard_normal(len(m))
-        res = identify(tire, m, load=LOAD, model_error=0.0)
-        for name, z in TRUTH.items():
-            est, row = _phasor(res, name)
-            hits[f"{name}.re"] += abs(est.real - z.real) < row.sd_real
-            hits[f"{name}.im"] += abs(est.imag - z.imag) < row.sd_imag
+        for i, n in enumerate(res.sources.source)
+        for part in ("real", "imag")
+    }
+
+
+@pytest.mark.parametrize("given", [True, False])
+def test_reported_sd_is_calibrated(tire, given):
+    """Data from the linear model with 2 % / 0.02 rad noise: each real component of each
+    source falls inside its reported 1 sd interval 60-76 % of 400 draws, with the sd
+    columns and with the noise estimated from the residuals (6 degrees of freedom:
+    P(|t_6| < 1) = 64 %)."""
+    clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
+    res = identify(tire, clean, load=LOAD, model_error=0.0)
+    assert res.dof == 6
+    hits = _coverage(res, clean, TRUTH, 0.02, 0.02, 400, given, seed=2026)
+    assert set(hits) == {f"{n}.{p}" for n in TRUTH for p in ("real", "imag")}
     for key, h in hits.items():
-        assert 0.61 <= h / n_draws <= 0.75, (key, h / n_draws)
+        assert 0.60 <= h <= 0.76, (key, h, given)
+
+
+def test_refit_of_one_data_set_is_identify(tire):
+    """``refit`` on the design of an identification gives what ``identify`` gives for
+    the same data, with and without sd columns."""
+    clean = _linear_rows(tire, [40.0, 80.0, 120.0], **_sources())
+    rng = np.random.default_rng(4)
+    m = clean.assign(peak_to_peak=clean.peak_to_peak * (1 + 0.02 * rng.standard_normal(len(clean))))
+    for sd in ({}, {"sd_peak_to_peak": 0.02 * m.peak_to_peak, "sd_phase": 0.02}):
+        res = identify(tire, m.assign(**sd), load=LOAD)
+        out = res.refit(
+            m.peak_to_peak.to_numpy()[None],
+            m.phase.to_numpy()[None],
+            **{k: np.asarray(v)[None] if k == "sd_peak_to_peak" else v for k, v in sd.items()},
+        )
+        np.testing.assert_allclose(out["real"][0], res.sources.real, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(out["sd_imag"][0], res.sources.sd_imag, rtol=1e-9)
+
+
+# ---------------------------------------------------------------- magnitudes, calibration
+
+
+def _magnitudes(tire, speeds, rel=0.0, seed=0, **src):
+    """Peak-to-peak only (no phase column) of Fz and Fx H1 from the fast solver."""
+    m = _linear_rows(tire, speeds, **src).drop(columns=["phase", "direction"])
+    rng = np.random.default_rng(seed)
+    m["peak_to_peak"] *= 1 + rel * rng.standard_normal(len(m))
+    return m
+
+
+def test_magnitudes_only_recover_the_sources_up_to_one_angle(tire):
+    """Noise-free magnitudes at 4 speeds, unbalance and run-out unknown: the amplitudes
+    and the angle between the sources come back; the largest source's angle is fixed
+    at 0 and said; every start is in the table, the best is the true optimum."""
+    src = {k: v for k, v in _sources().items() if k != "stiffness_variation"}
+    m = _magnitudes(tire, [40.0, 80.0, 120.0, 160.0], **src)
+    res = identify(tire, m, load=LOAD, unknown=("unbalance", "runout"), starts=6)
+    assert res.magnitudes_only and res.fixed_angle == {1: "unbalance"}
+    assert "fixed at 0" in res.report()
+    s = res.sources.set_index("source")
+    assert s.loc["unbalance", "angle"] == 0.0 and s.loc["unbalance", "angle_fixed"]
+    assert s.loc["unbalance", "amplitude"] == pytest.approx(UNB[0], rel=1e-5)
+    assert s.loc["runout", "amplitude"] == pytest.approx(RUN[0], rel=1e-5)
+    assert s.loc["runout", "angle"] == pytest.approx(RUN[1] - UNB[1], abs=1e-5)
+    assert len(res.starts) == 6 and res.starts.best.any()
+    spread = res.spread()
+    assert spread.cost.iloc[0] == pytest.approx(res.starts.cost.min())
+    assert spread.starts.sum() == 6
+    # the forecast is the fast solver on the true sources (the common angle drops out)
+    pred = res.predict([220.0]).set_index("signal")
+    direct = tr.steady_harmonics(tire, 220.0, LOAD, **src)
+    for sig in ("fz", "fx"):
+        pp = direct.harmonics(sig).peak_to_peak.iloc[0]
+        assert pred.loc[sig, "peak_to_peak"] == pytest.approx(pp, rel=1e-5)
+    # the same data with a phase column, told to use the magnitudes only
+    with_phase = _linear_rows(tire, [40.0, 80.0, 120.0, 160.0], **src)
+    again = identify(
+        tire, with_phase, load=LOAD, unknown=("unbalance", "runout"), magnitudes_only=True
+    )
+    np.testing.assert_allclose(again.sources.amplitude, res.sources.amplitude, rtol=1e-5)
+
+
+def test_calibrate_k_bx_from_a_magnitude_sweep(tire):
+    """SPEC §12's check: k_bx 20 % above the start, magnitude-only Fz/Fx H1 at 6 speeds
+    40-200 km/h with 1 % noise from the model with the true k_bx: k_bx back within 5 %,
+    the 240 km/h forecast within 3 %. Freed as well, k_bt (+20 % moves Fx H1 by only
+    0.3-0.6 %) is reported as not determined."""
+    true = tire.replace(k_bx=1.2 * tire.k_bx)
+    src = {k: v for k, v in _sources().items() if k != "stiffness_variation"}
+    m = _magnitudes(true, list(np.linspace(40.0, 200.0, 6)), rel=0.01, seed=3, **src)
+    unknown = ("unbalance", "runout")
+    res = identify(tire, m, load=LOAD, unknown=unknown, calibrate=("k_bx",))
+    cal = res.calibration.set_index("parameter")
+    assert cal.loc["k_bx", "value"] == pytest.approx(true.k_bx, rel=0.05)
+    assert cal.loc["k_bx", "determined"] and cal.loc["k_bx", "rel_se"] < 0.10
+    assert res.tire.k_bx == cal.loc["k_bx", "value"]
+    direct = tr.steady_harmonics(true, 240.0, LOAD, **src)
+    pred = res.predict([240.0]).set_index("signal")
+    for sig in ("fz", "fx"):
+        pp = direct.harmonics(sig).peak_to_peak.iloc[0]
+        assert pred.loc[sig, "peak_to_peak"] == pytest.approx(pp, rel=0.03), sig
+    both = identify(tire, m, load=LOAD, unknown=unknown, calibrate=("k_bx", "k_bt"))
+    cal = both.calibration.set_index("parameter")
+    assert not cal.loc["k_bt", "determined"] and cal.loc["k_bt", "rel_se"] > 0.10
+    assert "k_bt" in both.report()
+
+
+def test_calibrate_refused_without_four_speeds_per_signal(tire, good):
+    with pytest.raises(tr.ParameterError) as e:
+        identify(tire, good, load=LOAD, calibrate=("k_bx",))
+    assert e.value.parameter == "calibrate"
+    assert "fx at 2 (40, 80 km/h)" in str(e.value) and "fz at 2" in str(e.value)
+    with pytest.raises(tr.ParameterError) as e:
+        identify(tire, good, load=LOAD, calibrate=("EI",))
+    assert e.value.parameter == "calibrate"
 
 
 # ---------------------------------------------------------------- exactness
@@ -199,12 +332,17 @@ def test_residual_noise_estimate_when_no_sd_columns(tire):
     rng = np.random.default_rng(5)
     m = clean.copy()
     m["peak_to_peak"] *= 1 + 0.02 * rng.standard_normal(len(m))
-    res = identify(tire, m, load=LOAD)
+    res = identify(tire, m, load=LOAD, model_error=0.0)
     assert res.sd_source == "residuals" and res.dof == 6
-    assert res.noise_scale > 0
+    # the relative noise: 2 % on the peak-to-peak only, so ~1.4 % per component
+    assert 0.005 < res.noise_scale < 0.05
     assert (res.sources["sd_real"] > 0).all()
-    exact = identify(tire, clean, load=LOAD)
-    assert exact.noise_scale < 1e-6 * clean["peak_to_peak"].max()
+    exact = identify(tire, clean, load=LOAD, model_error=0.0)
+    assert exact.noise_scale < 1e-6
+    # with the model-error floor, 2 % noise on the peak-to-peak only is within what
+    # the floor explains at these speeds or above it; either way the sd are > 0
+    floor = identify(tire, m, load=LOAD)
+    assert (floor.sources["sd_real"] > 0).all()
 
 
 # ---------------------------------------------------------------- known sources, mountings
@@ -314,7 +452,6 @@ def good(tire) -> pd.DataFrame:
     ("change", "parameter"),
     [
         (lambda m: m.drop(columns="peak_to_peak"), "peak_to_peak"),
-        (lambda m: m.drop(columns="phase"), "phase"),
         (lambda m: m.drop(columns="signal"), "signal"),
         (lambda m: m.assign(phase_deg=np.rad2deg(m.phase)), "phase"),
         (lambda m: m.assign(order=2), "order"),
