@@ -578,3 +578,39 @@ def test_cli_identify_bad_column_is_a_parameter_error(tmp_path, capsys, good):
     assert main(["identify", str(meas)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("tirering: error: ParameterError") and "speed_kmh" in err
+
+
+def test_cli_identify_magnitudes_and_calibration(tire, tmp_path, capsys):
+    """A magnitude-only CSV (no phase column) with ``--calibrate k_bx``: the forecast
+    is the API's; ``--magnitudes-only`` ignores a phase column."""
+    from tirering.cli import main
+
+    src = {k: v for k, v in _sources().items() if k != "stiffness_variation"}
+    m = _magnitudes(tire, [40.0, 80.0, 120.0, 160.0], rel=0.01, seed=1, **src)
+    meas, out = tmp_path / "hsu.csv", tmp_path / "fc.csv"
+    m.to_csv(meas, index=False)
+    argv = ["identify", str(meas), "--unknown", "unbalance,runout", "--calibrate", "k_bx"]
+    assert main([*argv, "--predict", "240", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "fixed at 0" in text and "k_bx" in text
+    res = identify(tire, m, load=LOAD, unknown=("unbalance", "runout"), calibrate=("k_bx",))
+    ref = res.predict([240.0])
+    np.testing.assert_allclose(pd.read_csv(out).peak_to_peak, ref.peak_to_peak, rtol=1e-9)
+    with_phase = tmp_path / "with_phase.csv"
+    _linear_rows(tire, [40.0, 80.0], **src).to_csv(with_phase, index=False)
+    assert main(["identify", str(with_phase), "--magnitudes-only", "--unknown", "runout"]) == 0
+    assert "magnitude-only H1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [(["--calibrate", "EI"], "--calibrate"), (["--calibrate", "k_bx"], "calibrate")],
+)
+def test_cli_calibrate_mistakes_exit_2_with_one_line(tmp_path, capsys, good, extra, needle):
+    from tirering.cli import main
+
+    meas = tmp_path / "m.csv"
+    good.to_csv(meas, index=False)
+    assert main(["identify", str(meas), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tirering: error:") and needle in err[0]

@@ -932,7 +932,7 @@ def _orders(text: str) -> tuple[int, ...]:
 
 
 def _identify_options(p: argparse.ArgumentParser) -> None:
-    from .identify import DEFAULT_UNKNOWN, MODEL_ERROR, SOURCES
+    from .identify import CALIBRATABLE, DEFAULT_UNKNOWN, MODEL_ERROR, SOURCES
 
     p.add_argument(
         "measurements",
@@ -986,6 +986,20 @@ def _identify_options(p: argparse.ArgumentParser) -> None:
         type=_real("--model-error", "(relative)", 0.0, 1.0, low_inclusive=True),
         default=MODEL_ERROR,
         help=f"fast-solver model error, a fraction of the force scale (default: {MODEL_ERROR:g})",
+    )
+    p.add_argument(
+        "--magnitudes-only",
+        action="store_true",
+        help="fit the peak-to-peak magnitudes only, ignoring any phase column (default: the"
+        " file's columns decide: rows without a phase are fitted on their magnitudes)",
+    )
+    p.add_argument(
+        "--calibrate",
+        type=_names("--calibrate", CALIBRATABLE),
+        default=None,
+        metavar="F1,F2,...",
+        help=f"Tire fields to calibrate with the sources, among {', '.join(CALIBRATABLE)}"
+        " (data at >= 4 speeds per signal; default: none)",
     )
     p.add_argument(
         "--predict",
@@ -1059,6 +1073,8 @@ def identify_command(args: argparse.Namespace) -> None:
         orders=orders,
         counterbalance=args.counterbalance,
         model_error=args.model_error,
+        magnitudes_only=args.magnitudes_only,
+        calibrate=args.calibrate,
     )
     print(f"identification for {tire.name}, {args.load:g} N, orders {', '.join(map(str, orders))}")
     print(res.report())
