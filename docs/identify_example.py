@@ -6,6 +6,10 @@
 2. A worked LSU -> HSU forecast: "measurements" by time stepping at 7 (LSU, 60 rpm),
    60 and 100 km/h with 1 % noise, forecast 20..240 km/h, checked against time
    stepping at 140, 180 and 220 km/h.
+3. A worked magnitude-only forecast with the rim-belt stiffness calibrated: a published
+   HSU report (H1 peak-to-peak of Fz and Fx at 40..200 km/h, no phase) of a tire whose
+   k_bx is 20 % above the start tire's, by time stepping with 1 % noise; forecast at
+   220 and 240 km/h against time stepping of the true tire.
 """
 
 from __future__ import annotations
@@ -165,8 +169,46 @@ def worked_example(tire) -> str:
     return "\n".join(out)
 
 
+def magnitude_example(start) -> str:
+    true = start.replace(k_bx=1.2 * start.k_bx)
+    src = {k: SRC[k] for k in ("unbalance", "runout")}
+    speeds = [40.0, 72.0, 104.0, 136.0, 168.0, 200.0]
+    check = [220.0, 240.0]
+    sweep = tr.speed_sweep(true, speeds + check, LOAD, progress=False, **src)
+    long = tr.read_measurements(sweep)
+    long = long[long.signal != "my"].reset_index(drop=True)
+    report = long[long.speed_kmh.isin(speeds)][["speed_kmh", "signal", "order", "peak_to_peak"]]
+    rng = np.random.default_rng(2)
+    report = report.assign(
+        peak_to_peak=report.peak_to_peak * (1 + 0.01 * rng.standard_normal(len(report)))
+    )
+    out = ["HSU report (peak-to-peak, N; no phase):", report.to_string(index=False), ""]
+    ts = long[long.speed_kmh.isin(check)].set_index(["speed_kmh", "signal"])
+    unknown = ("unbalance", "runout")
+    for label, cal in (
+        ("start tire, nothing calibrated", None),
+        ("calibrate k_bx", ("k_bx",)),
+        ("calibrate k_bx, k_bt", ("k_bx", "k_bt")),
+    ):
+        res = tr.identify(start, report, load=LOAD, unknown=unknown, calibrate=cal)
+        out += [f"--- {label}", res.report()]
+        p = res.predict(check).set_index(["speed_kmh", "signal"])
+        for key, r in ts.iterrows():
+            f = p.loc[key]
+            out.append(
+                f"{key[1]} {key[0]:.0f} km/h: forecast {f.peak_to_peak:.1f} +- "
+                f"{f.sd_peak_to_peak:.1f} N, time stepping (true tire) {r.peak_to_peak:.1f} N "
+                f"({100 * (f.peak_to_peak / r.peak_to_peak - 1):+.2f} %)"
+            )
+        out.append("")
+    out.append(f"true k_bx {true.k_bx:.4g} N/m, k_bt {true.k_bt:.4g} N m/rad")
+    return "\n".join(out)
+
+
 if __name__ == "__main__":
     tire = tr.Tire.paper_205_55r16()
     print(separation_table(tire))
     print()
     print(worked_example(tire))
+    print()
+    print(magnitude_example(tire))

@@ -958,7 +958,9 @@ class _Nonlinear:
         out_m = (unit * dc[..., ~ph]).real * self.wm[~ph]
         return np.concatenate([out_p, out_m], -1)
 
-    def raw(self, q: np.ndarray) -> np.ndarray:
+    def raw(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw residuals (model - measured: the phasor, or the magnitude for rows
+        without a phase) and the model harmonics."""
         nt = len(self.calib.names)
         c = _modelled(self.parts(q[:nt]), self.unpack(q[nt:]), self.n_rows)
         d = self.data
@@ -1199,11 +1201,11 @@ class Identification:
 
     ``magnitudes_only``: no row of some order had a phase (``fixed_angle`` names, per
     such order, the source whose angle is 0); ``starts``: one row per start of the
-    magnitude fit (cost, whether it reached the best optimum, the amplitudes it found;
-    ``spread()`` summarises the distinct local optima). ``calibration``: the freed Tire
-    fields (``calibrate=``) with start, value, rel_se, determined (rel_se < 10 %),
-    at_bound and confounded_with (|correlation| > 0.95), as SPEC §11; ``tire``: the
-    tire with the calibrated values (the input tire when nothing was freed)."""
+    magnitude fit (cost, whether it reached the best optimum, the amplitudes and angles
+    it found; ``spread()`` summarises the distinct local optima). ``calibration``: the
+    freed Tire fields (``calibrate=``) with start, value, rel_se, determined (rel_se <
+    10 %), at_bound and confounded_with (|correlation| > 0.95), as SPEC §11; ``tire``:
+    the tire with the calibrated values (the input tire when nothing was freed)."""
 
     sources: pd.DataFrame
     identifiable: bool
@@ -1279,7 +1281,7 @@ class Identification:
         phases."""
         if self.starts is None:
             return None
-        amp = [c for c in self.starts.columns if c.startswith("amplitude ")]
+        amp = [c for c in self.starts.columns if c.startswith(("amplitude ", "angle "))]
         g = self.starts.groupby("optimum")
         out = g[["cost", *amp]].first()
         out.insert(1, "starts", g.size())
@@ -1871,13 +1873,14 @@ def _identify_nonlinear(
     null_full = np.zeros((full_len, vn.shape[1]))
     null_full[index] = d[:, None] * vn
     groups = _groups_of(labels, vn)
-    confounded = [ConfoundedGroup(g, k) for k, g in groups if not set(g) & set(calib.names)]
-    cal_groups = [g for _, g in groups if set(g) & set(calib.names)]
+    free = set(calib.names)
+    confounded = [ConfoundedGroup(grp, ko) for ko, grp in groups if not set(grp) & free]
+    cal_groups = [grp for _, grp in groups if set(grp) & free]
     flagged: dict[int, set[str]] = {}
-    for k, g in groups:
-        for name in g:
-            if name not in calib.names:
-                flagged.setdefault(k, set()).add(name)
+    for ko, grp in groups:
+        for name in grp:
+            if name not in free:
+                flagged.setdefault(ko, set()).add(name)
     xs_d = dict(zip(orders, xs, strict=True))
     covs, at = {}, nt
     for k in orders:
@@ -2005,7 +2008,8 @@ def _starts_table(
     best: list[np.ndarray],
 ) -> pd.DataFrame:
     """One row per start: its cost, its distinct optimum (0 = the best; optima whose
-    phasors agree to 1e-3 relative are one) and each source's amplitude."""
+    phasors agree to 1e-3 relative are one) and each source's amplitude and angle (rad,
+    the largest source's angle fixed at 0)."""
     costs = np.array([c for c, _ in tried])
     order_idx = np.argsort(costs, kind="stable")
     reps: list[np.ndarray] = []
@@ -2013,7 +2017,7 @@ def _starts_table(
     for i in order_idx:
         v = np.concatenate(tried[i][1])
         for r, ref in enumerate(reps):
-            if np.linalg.norm(v - ref) <= 1e-3 * max(np.linalg.norm(ref), 1e-300):
+            if np.linalg.norm(v - ref) <= 1e-3 * max(float(np.linalg.norm(ref)), 1e-300):
                 optimum[i] = r
                 break
         else:
@@ -2025,6 +2029,8 @@ def _starts_table(
         for k, x in zip(orders, xs, strict=True):
             for j, name in enumerate(names_k[k]):
                 row[f"amplitude {name} H{k}"] = math.hypot(x[2 * j], x[2 * j + 1])
+                kk = 1 if name == "unbalance" else k
+                row[f"angle {name} H{k}"] = math.atan2(x[2 * j + 1], x[2 * j]) / kk
         row["best"] = optimum[i] == 0
         rows.append(row)
     return pd.DataFrame(rows)
