@@ -256,6 +256,28 @@ def test_calibrate_k_bx_from_a_magnitude_sweep(tire):
     assert "k_bt" in both.report()
 
 
+def test_calibrate_with_phases_recovers_k_bx_exactly(tire):
+    """Noise-free phasors (from the fast solver on a tire with k_bx 20 % up) at 5 speeds,
+    all three sources unknown: k_bx comes back to 1e-4 and the sources to 1e-4."""
+    true = tire.replace(k_bx=1.2 * tire.k_bx)
+    m = _linear_rows(true, [40.0, 80.0, 120.0, 160.0, 200.0], **_sources())
+    res = identify(tire, m, load=LOAD, calibrate="k_bx")
+    assert res.tire.k_bx == pytest.approx(true.k_bx, rel=1e-4)
+    assert not res.magnitudes_only and res.fixed_angle == {}
+    for name, z in TRUTH.items():
+        assert abs(_phasor(res, name)[0] - z) < 1e-4 * abs(z), name
+
+
+def test_magnitudes_too_few_are_reported_not_raised(tire):
+    """One magnitude, two complex sources: rank-deficient, reported, finite."""
+    src = {k: v for k, v in _sources().items() if k != "stiffness_variation"}
+    m = _magnitudes(tire, [40.0], **src)[lambda d: d.signal == "fz"]
+    res = identify(tire, m, load=LOAD, unknown=("unbalance", "runout"), starts=2)
+    assert not res.identifiable and res.sd_source == "none"
+    assert [set(g) for g in res.confounded] == [{"unbalance", "runout"}]
+    assert np.isfinite(res.sources.select_dtypes("number").to_numpy()).all()
+
+
 def test_calibrate_refused_without_four_speeds_per_signal(tire, good):
     with pytest.raises(tr.ParameterError) as e:
         identify(tire, good, load=LOAD, calibrate=("k_bx",))

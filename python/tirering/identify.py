@@ -1013,7 +1013,9 @@ class _Nonlinear:
 
             if len(q0) == nt:
                 return q0, 0.5 * float(np.sum(f(q0[nt:]) ** 2))
-            r = least_squares(f, q0[nt:], jac=jac, method="lm", xtol=1e-12, ftol=1e-12)
+            # Levenberg-Marquardt needs at least as many residuals as unknowns
+            method = "lm" if len(f(q0[nt:])) >= len(q0) - nt else "trf"
+            r = least_squares(f, q0[nt:], jac=jac, method=method, xtol=1e-12, ftol=1e-12)
             return np.concatenate([xi, r.x]), float(r.cost)
         lo = np.concatenate([self.calib.lower, np.full(len(q0) - nt, -np.inf)])
         hi = np.concatenate([self.calib.upper, np.full(len(q0) - nt, np.inf)])
@@ -1193,7 +1195,7 @@ class Identification:
     (module docstring); ``confounded`` lists the groups the data cannot separate
     (:class:`ConfoundedGroup`); ``condition_number`` is the ratio of the largest to the
     smallest singular value, worst order (inf when rank-deficient); ``singular_values``
-    per order. ``sd_source`` is ``"given"`` (sd columns plus ``model_error``),
+    per order (key 0: of the joint scaled Jacobian of a magnitude fit or calibration). ``sd_source`` is ``"given"`` (sd columns plus ``model_error``),
     ``"residuals"`` (relative noise ``noise_scale`` estimated from the residuals, plus
     ``model_error``) or ``"none"`` (no sd columns and no redundancy: the sd columns
     are 0). ``chi2``/``dof`` check the given sd; ``reference_mass`` is the unbalance
