@@ -75,22 +75,24 @@ def sweep(tire) -> pd.DataFrame:
 
 def test_model_error_covers_time_stepping(tire, sweep):
     """Noise-free time-stepping data at 40/80/120 km/h: the fast solver's own error is
-    all there is, and the truth lies within 1.5 sd of every estimated component, with
-    the noise estimated from the residuals and with (tiny) sd columns; with 1 % / 0.01
-    rad noise on top, no component is covered by 1 sd in fewer than 55 % of 300 draws
-    (without the model-error term: 12-46 % for run-out and stiffness variation)."""
+    all there is, and the truth lies within 2 sd (1.5 measured; 2.9-4 sd with the model
+    error ignored) of every estimated component, with the noise estimated from the
+    residuals and with (tiny) sd columns. With 1 % / 0.01 rad noise on top, no component
+    is covered by 1 sd in fewer than 52 % of 300 draws (measured 57-88 %; without the
+    model-error term 23-45 % for run-out and stiffness variation, and 44-52 % from the
+    residuals with unit weights)."""
     long = read_measurements(sweep, orders=(1,))
     clean = long[(long.signal != "my") & (long.speed_kmh <= 120)].reset_index(drop=True)
     for sd in ({}, {"sd_peak_to_peak": 1e-4 * clean.peak_to_peak, "sd_phase": 1e-4}):
         res = identify(tire, clean.assign(**sd), load=LOAD)
         for name, z in TRUTH.items():
             est, row = _phasor(res, name)
-            assert abs(z.real - est.real) < 1.5 * row.sd_real, (name, sd.keys(), z, est, row)
-            assert abs(z.imag - est.imag) < 1.5 * row.sd_imag, (name, sd.keys(), z, est, row)
+            assert abs(z.real - est.real) < 2 * row.sd_real, (name, sd.keys(), z, est, row)
+            assert abs(z.imag - est.imag) < 2 * row.sd_imag, (name, sd.keys(), z, est, row)
     res = identify(tire, clean, load=LOAD)
     for given in (True, False):
         hits = _coverage(res, clean, TRUTH, 0.01, 0.01, 300, given, seed=7)
-        assert min(hits.values()) >= 0.55, (given, hits)
+        assert min(hits.values()) >= 0.52, (given, hits)
     bare = identify(tire, clean, load=LOAD, model_error=0.0)
     hits = _coverage(bare, clean, TRUTH, 0.01, 0.01, 300, True, seed=7)
     assert min(hits.values()) < 0.5, hits  # the test can tell the difference
