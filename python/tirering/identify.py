@@ -19,11 +19,21 @@ order with a 2x2 covariance per measured harmonic (amplitude and phase errors
 propagated to ``(Re C, Im C)``).
 
 Scaling for the rank test: every equation pair is whitened by its covariance (the
-given ``sd_*``, or unit weights when the noise is estimated from the residuals) and
+given ``sd_*`` or the estimated relative noise, plus the model-error floor) and
 every column of the whitened design matrix is scaled to unit Euclidean norm, so the
 test does not depend on the units of the sources (m, kg, 1). A singular value below
 ``1e-8`` of the largest marks a direction the data cannot see; the sources with weight
 in those directions are reported as confounded and not identifiable.
+
+Noise: the given ``sd_*`` columns, or a relative noise level estimated from the
+residuals; either way plus a floor for the fast solver's own error against time
+stepping (``model_error``; docs/identify.md gives the measured deviations and the
+coverage of the reported sd).
+
+Rows without a phase are fitted on their magnitudes by non-linear least squares (one
+common angle per order unobservable: the largest source's angle is fixed at 0; several
+starts), and ``calibrate=`` frees rigid-ring Tire fields jointly with the sources
+(SPEC §12, "Magnitude-only data; calibrating the dynamics from a sweep").
 """
 
 from __future__ import annotations
@@ -1195,11 +1205,12 @@ class Identification:
     (module docstring); ``confounded`` lists the groups the data cannot separate
     (:class:`ConfoundedGroup`); ``condition_number`` is the ratio of the largest to the
     smallest singular value, worst order (inf when rank-deficient); ``singular_values``
-    per order (key 0: of the joint scaled Jacobian of a magnitude fit or calibration). ``sd_source`` is ``"given"`` (sd columns plus ``model_error``),
-    ``"residuals"`` (relative noise ``noise_scale`` estimated from the residuals, plus
-    ``model_error``) or ``"none"`` (no sd columns and no redundancy: the sd columns
-    are 0). ``chi2``/``dof`` check the given sd; ``reference_mass`` is the unbalance
-    mass held in the mass matrix of ``G``.
+    per order (key 0: of the joint scaled Jacobian of a magnitude fit or calibration).
+    ``sd_source`` is ``"given"`` (sd columns plus ``model_error``), ``"residuals"``
+    (relative noise ``noise_scale`` estimated from the residuals, plus ``model_error``)
+    or ``"none"`` (no sd columns and no redundancy: the sd columns are 0).
+    ``chi2``/``dof`` check the given sd; ``reference_mass`` is the unbalance mass held
+    in the mass matrix of ``G``.
 
     ``magnitudes_only``: no row of some order had a phase (``fixed_angle`` names, per
     such order, the source whose angle is 0); ``starts``: one row per start of the
