@@ -252,6 +252,14 @@ def test_calibrate_k_bx_from_a_magnitude_sweep(tire):
     for sig in ("fz", "fx"):
         pp = direct.harmonics(sig).peak_to_peak.iloc[0]
         assert pred.loc[sig, "peak_to_peak"] == pytest.approx(pp, rel=0.03), sig
+    # the premise: +20 % on k_bt moves Fx H1 by well under the 1 % noise
+    stiff_bt = true.replace(k_bt=1.2 * true.k_bt)
+    for v in (120.0, 200.0):
+        a, b = (
+            tr.steady_harmonics(t, v, LOAD, **src).harmonics("fx").peak_to_peak.iloc[0]
+            for t in (true, stiff_bt)
+        )
+        assert abs(b / a - 1) < 0.01, (v, b / a)
     both = identify(tire, m, load=LOAD, unknown=unknown, calibrate=("k_bx", "k_bt"))
     cal = both.calibration.set_index("parameter")
     assert not cal.loc["k_bt", "determined"] and cal.loc["k_bt", "rel_se"] > 0.10
