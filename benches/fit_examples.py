@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 import tirering as tr
-from tirering.plot import fit_curves
+from tirering.plot import _FIT_PANELS, fit_curves, fit_load_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 MF61 = ROOT / "tests" / "data" / "MagicFormula61_Parameters.tir"
@@ -58,6 +58,13 @@ def lab_targets(seed: int = 1) -> tuple[tr.Tire, pd.DataFrame]:
     return truth, df
 
 
+def model_curves(result: tr.fit.FitResult, loads: np.ndarray) -> pd.DataFrame:
+    """The fitted tire's coupled static state at each load, for :func:`fit_curves`."""
+    keys = [key for key, _, _ in _FIT_PANELS.values()]
+    states = [tr.static_state(result.tire, float(f), 0.0) for f in loads]
+    return pd.DataFrame({"load": loads, **{k: [getattr(s, k) for s in states] for k in keys}})
+
+
 def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     truth, targets = lab_targets()
@@ -68,7 +75,8 @@ def main(out: Path) -> None:
     ident["truth"] = [getattr(truth, p) for p in ident.index]
     ident["error"] = ident.value / ident.truth - 1
     print(ident[["value", "truth", "error", "rel_se", "determined"]].to_string())
-    fit_curves(lab, title="lab-style targets: fitted ring vs measurements").savefig(
+    model = model_curves(lab, fit_load_grid(lab))
+    fit_curves(lab, model, title="lab-style targets: fitted ring vs measurements").savefig(
         out / "fig_fit_lab.png", dpi=120
     )
 
@@ -80,9 +88,9 @@ def main(out: Path) -> None:
         tr.fit.mf61_targets(MF61, np.linspace(0.2, 1.6, 15), stiffness_at_every_load=True)
     )
     loads = np.linspace(0.2, 1.6, 12) * fz0
-    fit_curves(mf, loads=loads, reference=reference, title=f"{MF61.name}: ring vs MF 6.1").savefig(
-        out / "fig_fit_mf61.png", dpi=120
-    )
+    fit_curves(
+        mf, model_curves(mf, loads), reference=reference, title=f"{MF61.name}: ring vs MF 6.1"
+    ).savefig(out / "fig_fit_mf61.png", dpi=120)
     print(f"wrote {out / 'fig_fit_lab.png'} and {out / 'fig_fit_mf61.png'}")
 
 

@@ -111,7 +111,6 @@ def main() -> None:
             chunk_size=args.chunk_size,
             out=out,
             threads=1,
-            frame=False,
         )
         figures["wall_s"] = time.perf_counter() - t0
         workers = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)

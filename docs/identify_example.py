@@ -1,4 +1,8 @@
-"""Figures and tables of docs/identify.md (run: python docs/identify_example.py).
+"""Figures and tables of docs/identify.md.
+
+Run ``python docs/identify_example.py`` to print the tables; ``--out FIG.png`` also
+writes the forecast figure there (``--out docs/fig_identify_forecast.png`` refreshes the
+one the page shows; without ``--out`` no file is written).
 
 1. What each measurement set can separate: the rank test and the 1-sigma spread of each
    source for the paper's tire, from the identification itself (data from the fast
@@ -10,6 +14,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -19,7 +24,6 @@ import pandas as pd
 import tirering as tr
 from tirering.plot import uniformity_forecast
 
-HERE = Path(__file__).parent
 LOAD = 4000.0
 SRC = {
     "unbalance": tr.Unbalance(0.015, 1.0),
@@ -122,7 +126,9 @@ def separation_table(tire) -> str:
     return "\n".join(lines)
 
 
-def worked_example(tire) -> str:
+def worked_example(tire, figure: Path | None = None) -> str:
+    """The worked example's report; the forecast figure is written to ``figure`` when
+    given."""
     speeds = [7.0, 60.0, 100.0]
     check = [140.0, 180.0, 220.0]
     sweep = tr.speed_sweep(tire, speeds + check, LOAD, progress=False, **SRC)
@@ -143,7 +149,8 @@ def worked_example(tire) -> str:
         g = ts[ts.signal == s]
         ax.plot(g.speed_kmh, g.peak_to_peak, "x", color=f"C{i}", ms=9, label=f"{s} time stepping")
     ax.legend(fontsize=8)
-    fig.savefig(HERE / "fig_identify_forecast.png", dpi=120)
+    if figure is not None:
+        fig.savefig(figure, dpi=120)
     out = [res.report(), "", "forecast vs time stepping:"]
     p = res.predict(check).set_index(["speed_kmh", "signal"])
     for _, r in ts.iterrows():
@@ -165,8 +172,19 @@ def worked_example(tire) -> str:
     return "\n".join(out)
 
 
-if __name__ == "__main__":
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--out", type=Path, metavar="FIG.png", help="write the forecast figure (default: none)"
+    )
+    args = parser.parse_args(argv)
     tire = tr.Tire.paper_205_55r16()
     print(separation_table(tire))
     print()
-    print(worked_example(tire))
+    print(worked_example(tire, args.out))
+    if args.out is not None:
+        print(f"wrote {args.out.resolve()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -357,3 +357,201 @@ def test_contact_window_edge_names_no_missing_cli_option(capsys):
     assert main(["contact", "--load", "1e6"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "`window`" not in err and "--load" in err
+
+
+# ---------------------------------------------------------------- the front door
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["contact", "--drum-radius", "427"], ["--drum-radius", "looks like mm", "0.427"]),
+        (["fit", "--tir", "x.tir", "--out", "t.toml", "--drum-radius", "854"], ["0.854"]),
+        (
+            ["harmonics", "--unbalance-kg", "0.015", "--unbalance-angle-deg", "1e9"],
+            ["--unbalance-angle-deg", "360"],
+        ),
+        (["harmonics", "--runout-mm", "0.2", "--runout-angle-deg", "-400"], ["-360"]),
+        (["contact", "--load", "4"], ["--load", "looks like kN", "--load 4000"]),
+        (["harmonics", "--runout-mm", "0.2", "--load", "4"], ["--load", "kN"]),
+        (["harmonics", "--unbalance-kg", "15"], ["--unbalance-kg", "grams", "0.015"]),
+        (
+            ["identify", "m.csv", "--known-unbalance-kg", "15"],
+            ["--known-unbalance-kg", "grams", "0.015"],
+        ),
+    ],
+)
+def test_a_value_in_the_wrong_unit_is_one_line_with_the_fix(capsys, argv, words):
+    _fails(capsys, argv, *words)
+
+
+def test_a_rerun_into_another_run_names_the_flag_and_its_old_value(capsys, tmp_path):
+    out = tmp_path / "s"
+    study = str(EXAMPLES / "study.toml")
+    assert main(["montecarlo", study, "--out", str(out), "--n", "40", "--quiet"]) == 0
+    capsys.readouterr()
+    before = sorted(p.name for p in out.rglob("*"))
+    line = _fails(capsys, ["montecarlo", study, "--out", str(out), "--n", "50", "--quiet"])
+    assert "--n 40" in line and "50" in line, line
+    line = _fails(capsys, ["montecarlo", study, "--out", str(out), "--n", "40", "--seed", "3"])
+    assert "--seed 0" in line, line
+    assert sorted(p.name for p in out.rglob("*")) == before
+
+
+def test_montecarlo_names_every_file_it_writes(capsys, tmp_path):
+    out = tmp_path / "s"
+    assert main(["montecarlo", str(EXAMPLES / "study.toml"), "--out", str(out), "--n", "40"]) == 0
+    said = capsys.readouterr().out
+    written = [p for p in tmp_path.iterdir() if p != out]
+    assert {p.name for p in written} == {"s_exceedance.csv", "s_exceedance.png", "s_histogram.png"}
+    for p in [out, *written]:
+        assert str(p.resolve()) in said, p
+
+
+def test_dask_missing_is_one_line_with_the_fix(capsys, tmp_path, monkeypatch):
+    import sys
+
+    for name in list(sys.modules):
+        if name == "dask" or name.startswith("dask."):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "dask", None)
+    out = tmp_path / "s"
+    argv = ["montecarlo", str(EXAMPLES / "study.toml"), "--out", str(out), "--scheduler", "x:1"]
+    _fails(capsys, argv, "--scheduler", "pip install 'tirering[dask]'")
+    assert not out.exists()
+
+
+def _targets_file(tmp_path, bad_line):
+    """A targets CSV (header on line 1, a blank line 3) whose line ``bad_line`` holds a
+    negative deflection."""
+    lines = [
+        "quantity,value,load",
+        "deflection,0.017,4000",
+        "",
+        "contact_length,0.115,4000",
+        "deflection,0.020,5000",
+    ]
+    q, _, load = lines[bad_line - 1].split(",")
+    lines[bad_line - 1] = f"{q},-1.0,{load}"
+    path = tmp_path / "targets.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("bad_line", [2, 4, 5])
+def test_a_bad_target_row_is_named_by_its_line_in_the_file(capsys, tmp_path, bad_line):
+    path = _targets_file(tmp_path, bad_line)
+    line = _fails(capsys, ["fit", str(path), "--out", str(tmp_path / "t.toml")], "value")
+    assert f"line {bad_line}," in line, line
+
+
+def _closed_stdout(argv, cwd):
+    """Run the CLI with a stdout whose reader has gone (as ``| head`` after its lines)."""
+    import os
+    import subprocess
+    import sys
+
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        p = subprocess.run(
+            [sys.executable, "-m", "tirering.cli", *argv],
+            cwd=cwd,
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+        )
+    finally:
+        os.close(write)
+    return p
+
+
+def test_a_closed_pipe_is_harmless(tmp_path):
+    p = _closed_stdout(["contact", "--load", "4000"], tmp_path)
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    argv = [
+        str(EXAMPLES / "measurements.csv"),
+        "--known-runout",
+        str(EXAMPLES / "laser.csv"),
+        "--predict",
+        "20:240:110",
+        "--out",
+        "f.csv",
+        "--plot",
+        "f.png",
+    ]
+    p = _closed_stdout(["identify", *argv], tmp_path)
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    assert pd.read_csv(tmp_path / "f.csv").speed_kmh.nunique() == 3
+    assert (tmp_path / "f.png").stat().st_size > 0
+
+
+def test_both_directions_fit_80_columns(capsys, tmp_path):
+    csv = tmp_path / "h.csv"
+    argv = ["harmonics", "--runout-mm", "0.2", "--unbalance-kg", "0.015", "--method", "fast"]
+    assert main([*argv, "--both-directions", "--csv", str(csv)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    table = lines[1:-1]  # between the title line and the "wrote" line
+    assert len(table) == 1 + 3 * 5 and all(len(t) <= 80 for t in table), max(map(len, table))
+    full = pd.read_csv(csv)  # the file keeps every column
+    assert {"mean_forward", "overall_peak_to_peak_reverse"} <= set(full.columns)
+    row = full[(full.signal == "fz") & (full.order == 1)].iloc[0]
+    assert f"{row.peak_to_peak_forward:.5g}" in table[1]
+
+
+def test_solve_contact_at_0_kmh_is_at_rest(tire):
+    a = tr.solve_contact(tire, 4000.0, speed_kmh=0.0)
+    b = tr.solve_contact(tire, 4000.0)
+    assert a.omega == 0.0
+    for name in ("deflection", "fx", "fz", "my", "effective_radius", "contact_length"):
+        assert getattr(a, name) == getattr(b, name), name
+    np.testing.assert_array_equal(a.pressure, b.pressure)
+
+
+def test_a_one_speed_forecast_plot_marks_its_point():
+    from tirering.plot import uniformity_forecast
+
+    fc = pd.DataFrame(
+        {
+            "speed_kmh": [120.0, 120.0],
+            "signal": ["fz", "fx"],
+            "order": [1, 1],
+            "direction": ["forward", "forward"],
+            "peak_to_peak": [60.0, 100.0],
+            "sd_peak_to_peak": [2.0, 3.0],
+        }
+    )
+    fig = uniformity_forecast(fc)
+    lines = [ln for ln in fig.axes[0].get_lines() if "forecast" in str(ln.get_label())]
+    assert len(lines) == 2 and all(ln.get_marker() not in (None, "", "None") for ln in lines)
+
+
+def test_identify_example_writes_no_figure_unless_asked(tmp_path, monkeypatch):
+    """``python docs/identify_example.py`` leaves the tracked figure alone; ``--out``
+    writes the figure there (the time-stepping sweep swapped for the fast solver here)."""
+    import functools
+    import importlib.util
+    import types
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(
+        "identify_example", root / "docs/identify_example.py"
+    )
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    fast = types.SimpleNamespace(**{n: getattr(tr, n) for n in tr.__all__})
+    fast.speed_sweep = functools.partial(tr.speed_sweep, method="fast")
+    monkeypatch.setattr(mod, "tr", fast)
+    monkeypatch.setattr(mod, "separation_table", lambda tire: "")
+    monkeypatch.chdir(tmp_path)
+    tracked = root / "docs" / "fig_identify_forecast.png"
+    before = tracked.stat().st_mtime_ns, tracked.read_bytes()
+    mod.main([])
+    assert (tracked.stat().st_mtime_ns, tracked.read_bytes()) == before
+    assert list(tmp_path.iterdir()) == []
+    mod.main(["--out", str(tmp_path / "f.png")])
+    assert (tmp_path / "f.png").stat().st_size > 0

@@ -281,3 +281,53 @@ def test_match_mounting_on_predicted_rfv(tire):
     # with an unbalance at speed the optimum moves away from the run-out answer
     a2, _ = mc.match_mounting_rfv(tire, 150.0, t, r, unbalance=tr.Unbalance(0.02, 0.0), steps=72)
     assert abs((a2 - analytic + math.pi) % (2 * math.pi) - math.pi) > 0.05
+
+
+# ---------------------------------------------------------------- the front door
+
+
+def _no_dask(monkeypatch):
+    """Make ``import dask`` fail as on an install without the [dask] extra."""
+    import sys
+
+    for name in list(sys.modules):
+        if name == "dask" or name.startswith(("dask.", "distributed")):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "dask", None)
+    monkeypatch.setitem(sys.modules, "distributed", None)
+
+
+def test_dask_missing_is_a_parameter_error_with_the_fix_before_any_work(
+    monkeypatch, tmp_path, capsys
+):
+    _no_dask(monkeypatch)
+    study = mc.Study.from_toml(Path(__file__).parents[1] / "examples" / "study.toml")
+    with pytest.raises(tr.ParameterError) as info:
+        mc.run(study, 100, out=tmp_path / "s", backend="dask", progress=True)
+    assert info.value.parameter == "backend"
+    assert "pip install 'tirering[dask]'" in str(info.value)
+    assert not (tmp_path / "s").exists()  # no dataset begun
+    assert "monte carlo" not in capsys.readouterr().err  # no progress bar started
+
+
+def test_exceedance_plot_shows_a_zero_probability():
+    """A speed where no sample exceeds the limit is a point on 0, inside the axes (a
+    log axis dropped it)."""
+    table = pd.DataFrame(
+        {
+            "output": ["fz_h1_pp"] * 3,
+            "limit": [80.0] * 3,
+            "speed_kmh": [60.0, 120.0, 180.0],
+            "probability": [0.0, 1e-3, 0.2],
+        }
+    )
+    fig = mc.exceedance_plot(table)
+    ax = fig.axes[0]
+    low, high = ax.get_ylim()
+    assert low < 0.0 < 1e-3 < 0.2 < high
+    (line,) = ax.get_lines()
+    assert list(line.get_ydata()) == [0.0, 1e-3, 0.2] and line.get_marker() == "o"
+    # the non-zero points keep a logarithmic spacing
+    y = ax.transData.transform([(60.0, 1e-3), (60.0, 1e-2), (60.0, 1e-1)])[:, 1]
+    assert y[1] - y[0] == pytest.approx(y[2] - y[1], rel=1e-6)
+    assert any("0" in t.get_text() for t in ax.texts)

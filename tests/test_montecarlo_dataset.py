@@ -40,7 +40,7 @@ def frame(study):
 @pytest.fixture(scope="module")
 def written(study, tmp_path_factory):
     out = tmp_path_factory.mktemp("ds") / "study"
-    r = mc.run(study, N, seed=7, chunk_size=CHUNK, out=out, progress=False, frame=False)
+    r = mc.run(study, N, seed=7, chunk_size=CHUNK, out=out, progress=False)
     return r
 
 
@@ -160,18 +160,28 @@ def test_scanning_holds_at_most_one_part(study, tmp_path, monkeypatch):
     assert held < one_chunk, (held, one_chunk)
 
 
-def test_frame_or_handle(study, tmp_path, monkeypatch):
+def test_run_with_out_returns_the_dataset_whatever_n(study, tmp_path):
+    """With out= the answer is a StudyResult even for 50 samples (it was a DataFrame
+    below 10**6 rows); without out= the same rows as a DataFrame."""
     small = mc.run(study, 50, seed=1, out=tmp_path / "a", progress=False)
-    assert isinstance(small, pd.DataFrame)
-    monkeypatch.setattr(runner, "FRAME_ROWS", 100)
-    big = mc.run(study, 50, seed=1, out=tmp_path / "a", progress=False)
-    assert isinstance(big, mc.StudyResult) and big.rows == 100
-    pd.testing.assert_frame_equal(big.to_pandas(), small)
-    forced = mc.run(study, 50, seed=1, out=tmp_path / "a", progress=False, frame=True)
-    pd.testing.assert_frame_equal(forced, small)
-    with pytest.raises(tr.ParameterError) as info:
-        mc.run(study, 50, seed=1, progress=False, frame=False)
-    assert info.value.parameter == "frame"
+    assert isinstance(small, mc.StudyResult) and small.rows == 50 * len(study.speeds_kmh)
+    in_memory = mc.run(study, 50, seed=1, progress=False)
+    assert isinstance(in_memory, pd.DataFrame)
+    pd.testing.assert_frame_equal(small.to_pandas(), in_memory)
+    assert isinstance(small.summary, pd.DataFrame)
+
+
+def test_a_rerun_with_another_n_names_n_and_its_old_value(study, tmp_path):
+    mc.run(study, 50, seed=1, out=tmp_path / "a", progress=False)
+    for kwargs, name, old in (
+        ({"n": 60, "seed": 1}, "n", "50"),
+        ({"n": 50, "seed": 2}, "seed", "1"),
+        ({"n": 50, "seed": 1, "chunk_size": 7}, "chunk_size", "10000"),
+    ):
+        with pytest.raises(tr.ParameterError) as info:
+            mc.run(study, out=tmp_path / "a", progress=False, **kwargs)
+        assert info.value.parameter == name
+        assert str(info.value.allowed).startswith(old), info.value.allowed
 
 
 def _snapshot(root):
@@ -213,7 +223,7 @@ def test_corrupt_or_foreign_parts_are_refused_and_nothing_is_overwritten(study, 
     refused("not part of a tirering study dataset")
     (out / "speed_kmh=60.0" / "notes.txt").unlink()
     pd.testing.assert_frame_equal(
-        mc.run(study, 1000, seed=3, chunk_size=250, out=out, progress=False),
+        mc.run(study, 1000, seed=3, chunk_size=250, out=out, progress=False).to_pandas(),
         mc.run(study, 1000, seed=3, progress=False),
     )
     # a directory holding something else, a file, another run
@@ -229,7 +239,7 @@ def test_corrupt_or_foreign_parts_are_refused_and_nothing_is_overwritten(study, 
 
 def test_an_fsspec_url_is_a_place_to_write(study):
     url = "memory://tirering-test/study"
-    r = mc.run(study, 300, seed=2, chunk_size=100, out=url, progress=False, frame=False)
+    r = mc.run(study, 300, seed=2, chunk_size=100, out=url, progress=False)
     assert isinstance(r, mc.StudyResult) and r.rows == 600
     pd.testing.assert_frame_equal(r.to_pandas(), mc.run(study, 300, seed=2, progress=False))
     assert mc.exceedance(url, {"fz_h1_pp": 60.0})["n"].tolist() == [300, 300]
@@ -238,7 +248,7 @@ def test_an_fsspec_url_is_a_place_to_write(study):
 def test_the_local_backend_does_not_import_dask(tmp_path):
     code = (
         "import sys, tirering.montecarlo as mc, test_montecarlo as t;"
-        f"r = mc.run(mc.Study.from_dict(t.STUDY), 200, out=r'{tmp_path / 's'}', frame=False,"
+        f"r = mc.run(mc.Study.from_dict(t.STUDY), 200, out=r'{tmp_path / 's'}',"
         " progress=False); mc.exceedance(r, {'fz_h1_pp': 1.0}); r.summary;"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))"
     )
@@ -269,7 +279,7 @@ def test_dask_workers_write_and_the_client_sees_only_metadata(study, tmp_path, m
         tracemalloc.start()
         r = mc.run(
             study, n, seed=6, chunk_size=chunk, out=tmp_path / "d", backend="dask",
-            client=client, progress=False, frame=False,
+            client=client, progress=False,
         )  # fmt: skip
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
@@ -325,7 +335,7 @@ def test_kill_and_resume_loses_nothing_and_recomputes_only_unwritten_chunks(
     ):
         if backend == "dask":
             kw = {"backend": "dask", "client": client}
-        df = mc.run(study, 20000, seed=9, chunk_size=250, out=out, progress=False, **kw)
+        df = mc.run(study, 20000, seed=9, chunk_size=250, out=out, progress=False, **kw).to_pandas()
     after = {p: p.stat().st_mtime_ns for p in out.glob("*/chunk-*.parquet")}
     assert len(after) == 160
     assert all(after[p] == t for p, t in before.items()), "a finished part was redone"

@@ -14,11 +14,12 @@ Adding a sub-command: write ``def name(args) -> None`` decorated with
 from __future__ import annotations
 
 import argparse
+import io
 import math
+import os
 import shutil
 import sys
 import tempfile
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,12 +28,13 @@ from typing import Any, NoReturn
 import pandas as pd
 
 from . import units
+from .casefile import read_case
 from .contact import solve_contact
 from .errors import ConvergenceError, ParameterError
 from .machine import DIRECTIONS
 from .modal import natural_frequencies
 from .nonuniformity import Runout, StiffnessVariation, Unbalance
-from .rolling import METHODS, NOMINAL_LOAD, SIGNALS, Case, _static_deflection, speed_sweep
+from .rolling import METHODS, NOMINAL_LOAD, SIGNALS, Case, speed_sweep, static_state
 from .tire import Tire
 
 PROG = "tirering"
@@ -89,12 +91,29 @@ def add_tire(p: argparse.ArgumentParser) -> None:
     )
 
 
+#: Smallest load (N) the CLI takes: a load below it is refused as one typed in kN.
+LOAD_MIN = 100.0
+#: Largest drum radius (m) the CLI takes: the largest road wheels are ~1 m in radius, so
+#: a larger value is refused as one typed in mm.
+DRUM_RADIUS_MAX = 5.0
+#: Largest |angle| (deg) an ``--*-angle-deg`` option takes.
+ANGLE_DEG_MAX = 360.0
+
+
 def add_load(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--load",
-        type=_real("--load", "N", low=0.0),
+        type=_real(
+            "--load",
+            "N",
+            low=LOAD_MIN,
+            low_inclusive=True,
+            hint=lambda v: (
+                f"{v:g} looks like kN: give newtons, --load {v * 1e3:g}" if 0 < v <= 30 else ""
+            ),
+        ),
         default=DEFAULT_LOAD,
-        help=f"vertical load on the fixed spindle, N (default: {DEFAULT_LOAD:g})",
+        help=f"vertical load on the fixed spindle, N, >= {LOAD_MIN:g} (default: {DEFAULT_LOAD:g})",
     )
 
 
@@ -102,7 +121,7 @@ def add_machine(p: argparse.ArgumentParser) -> None:
     """``--drum-radius`` and ``--direction``: the machine (SPEC §10)."""
     p.add_argument(
         "--drum-radius",
-        type=_real("--drum-radius", "m", low=0.0),
+        type=_drum_radius,
         default=None,
         metavar="M",
         help="radius of the drum road wheel, m: 0.4267 for an 854 mm LSU drum, 0.8535 for a"
@@ -155,8 +174,11 @@ def _real(
     high: float | None = None,
     *,
     low_inclusive: bool = False,
+    hint: Callable[[float], str] | None = None,
 ) -> Callable[[str], float]:
-    """An argparse type: a finite number in [low, high] (low exclusive unless said)."""
+    """An argparse type: a finite number in [low, high] (low exclusive unless said);
+    ``hint(value)`` is appended to the error of a value out of range (the likely unit
+    mistake, or "")."""
 
     def parse(text: str) -> float:
         try:
@@ -169,10 +191,33 @@ def _real(
             lo = "" if low is None else f"{'>=' if low_inclusive else '>'} {low:g}"
             hi = "" if high is None else f"<= {high:g}"
             rng = " and ".join(x for x in (lo, hi) if x) or "finite"
-            raise CliError(f"{flag}: {text} is out of range: allowed {rng} {unit}".rstrip())
+            more = hint(v) if hint is not None and math.isfinite(v) else ""
+            tail = f" ({more})" if more else ""
+            raise CliError(f"{flag}: {text} is out of range: allowed {rng} {unit}".rstrip() + tail)
         return v
 
     return parse
+
+
+def _mm_hint(flag: str) -> Callable[[float], str]:
+    """The hint for a length in m typed in mm."""
+    return lambda v: f"{v:g} looks like mm: give metres, {flag} {v * 1e-3:g}" if v > 0 else ""
+
+
+def _angle_deg(flag: str) -> Callable[[str], float]:
+    """An angle in degrees, |angle| <= ANGLE_DEG_MAX."""
+    return _real(flag, "deg", -ANGLE_DEG_MAX, ANGLE_DEG_MAX, low_inclusive=True)
+
+
+def _grams_hint(flag: str) -> Callable[[float], str]:
+    """The hint for a mass in kg typed in grams."""
+    return lambda v: f"grams? give kg: {v:g} g is {flag} {v * 1e-3:g}" if v >= 1.0 else ""
+
+
+def _drum_radius(text: str) -> float:
+    """``--drum-radius`` (m): > 0 and at most DRUM_RADIUS_MAX; the tire's own lower
+    bound is the library's check."""
+    return _real("--drum-radius", "m", 0.0, DRUM_RADIUS_MAX, hint=_mm_hint("--drum-radius"))(text)
 
 
 def _int(flag: str, low: int, high: int) -> Callable[[str], int]:
@@ -219,17 +264,6 @@ def _tire_file(flag: str, path: str) -> Tire:
             raise CliError(f"{flag}: {path}: not a .toml or .tir tire file") from None
         raise
     except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError) as e:
-        raise CliError(f"{flag}: cannot read {path}: {e}") from None
-
-
-def read_toml(flag: str, path: str) -> dict[str, Any]:
-    """A TOML file as a dict; a missing, unreadable or invalid file is a CliError."""
-    p = _input_file(flag, path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise CliError(f"{flag}: {path} is not valid TOML: {e}") from None
-    except (OSError, UnicodeDecodeError) as e:
         raise CliError(f"{flag}: cannot read {path}: {e}") from None
 
 
@@ -453,12 +487,20 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("non-uniformities (default: none)")
     g.add_argument(
         "--unbalance-kg",
-        type=_real("--unbalance-kg", "kg", 0.0, 1.0, low_inclusive=True),
-        help="unbalance mass on the tread, kg, 0..1, e.g. 0.015 (default: none)",
+        type=_real(
+            "--unbalance-kg",
+            "kg",
+            0.0,
+            units.UNBALANCE_MASS_MAX,
+            low_inclusive=True,
+            hint=_grams_hint("--unbalance-kg"),
+        ),
+        help=f"unbalance mass on the tread, kg, 0..{units.UNBALANCE_MASS_MAX:g}, e.g. 0.015"
+        " (default: none)",
     )
     g.add_argument(
         "--unbalance-angle-deg",
-        type=_real("--unbalance-angle-deg", "deg"),
+        type=_angle_deg("--unbalance-angle-deg"),
         default=0.0,
         help="material angle of the unbalance, deg (default: 0)",
     )
@@ -475,7 +517,7 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
         )
         g.add_argument(
             f"--{key}-angle-deg",
-            type=_real(f"--{key}-angle-deg", "deg"),
+            type=_angle_deg(f"--{key}-angle-deg"),
             default=0.0,
             help=f"material angle of the {what} run-out high point, deg (default: 0)",
         )
@@ -487,7 +529,7 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
         )
     g.add_argument(
         "--mounting-angle-deg",
-        type=_real("--mounting-angle-deg", "deg"),
+        type=_angle_deg("--mounting-angle-deg"),
         default=0.0,
         help="rim angle at tire angle 0, deg (default: 0)",
     )
@@ -498,7 +540,7 @@ def _harmonics_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--stiffness-angle-deg",
-        type=_real("--stiffness-angle-deg", "deg"),
+        type=_angle_deg("--stiffness-angle-deg"),
         default=0.0,
         help="material angle of the stiffest point, deg (default: 0)",
     )
@@ -553,7 +595,7 @@ def harmonics(args: argparse.Namespace) -> None:
         if given or args.counterbalance:
             flag = "--" + (given[0] if given else "counterbalance").replace("_", "-")
             raise CliError(f"{flag}: not together with --case (put it in the case file)")
-        case = case_from_toml(args.case)
+        case = read_case(_input_file("--case", args.case))
     else:
         case = _case_from_options(args)
     if case == Case():
@@ -590,7 +632,7 @@ def harmonics(args: argparse.Namespace) -> None:
         f" method {args.method}; peak-to-peak = 2 x amplitude, phase: F = mean +"
         " sum A_k cos(k psi - p_k), psi counted in the running direction"
     )
-    _print_table(table)
+    _print_table(compact_both(table) if args.both_directions else table)
     if csv is not None:
         table.to_csv(csv, index=False)
         print(f"wrote {len(table)} rows to {csv.resolve()}")
@@ -603,12 +645,13 @@ def _runout_in_mm(e: ParameterError, args: argparse.Namespace, tire: Tire) -> Ex
     key = name.removesuffix(".amplitude")
     if key not in ("runout", "rim_runout") or getattr(args, f"{key}_mm", None) is None:
         return e
-    limit = min(tire.h0, _static_deflection(tire, args.load))
+    deflection = static_state(tire, args.load, 0.0).deflection
+    limit = min(tire.h0, deflection)
     flag = "--" + key.replace("_", "-") + "-mm"
     return CliError(
         f"{flag}: {1e3 * float(e.value):g} mm is out of range: allowed |value| < "  # type: ignore[attr-defined]
         f"{1e3 * limit:.4g} mm, below the tread thickness h0 = {1e3 * tire.h0:.4g} mm and the"
-        f" static deflection {1e3 * _static_deflection(tire, args.load):.4g} mm at {args.load:g} N"
+        f" static deflection {1e3 * deflection:.4g} mm at {args.load:g} N"
     )
 
 
@@ -649,6 +692,31 @@ def side_by_side(forward: pd.DataFrame, reverse: pd.DataFrame) -> pd.DataFrame:
         both["peak_to_peak_forward"] > 0
     )
     return both.assign(reverse_over_forward=ratio)
+
+
+#: Columns of :func:`side_by_side` printed by ``--both-directions`` and their short
+#: headers (the CSV keeps every column).
+_COMPACT = {
+    "speed_kmh": "km/h",
+    "signal": "signal",
+    "unit": "unit",
+    "order": "k",
+    "peak_to_peak_forward": "pp fwd",
+    "phase_deg_forward": "deg fwd",
+    "peak_to_peak_reverse": "pp rev",
+    "phase_deg_reverse": "deg rev",
+    "reverse_over_forward": "rev/fwd",
+}
+
+
+def compact_both(table: pd.DataFrame) -> pd.DataFrame:
+    """A :func:`side_by_side` table as printed (within 80 columns): speed, signal, unit,
+    order, the harmonic peak-to-peak and phase (deg) of both directions and their ratio,
+    each number to 5 significant digits."""
+    out = table[list(_COMPACT)].rename(columns=_COMPACT)
+    for c in ("pp fwd", "deg fwd", "pp rev", "deg rev", "rev/fwd"):
+        out[c] = [f"{v:.5g}" for v in out[c]]
+    return out
 
 
 def _phase_deg(row: Any, signal: str, k: int) -> float:
@@ -702,127 +770,6 @@ def _case_from_options(args: argparse.Namespace) -> Case:
     )
 
 
-#: Keys of a harmonics term in a case file with their factor to SI.
-_TERM_KEYS = {
-    "order": None,
-    "amplitude": 1.0,
-    "amplitude_m": 1.0,
-    "amplitude_mm": 1e-3,
-    "amplitude_pct": 1e-2,
-    "angle": None,
-    "angle_deg": None,
-}
-
-
-def case_from_toml(path: str) -> Case:
-    """A :class:`Case` from a TOML case file::
-
-        mounting_angle_deg = 0            # or mounting_angle (rad)
-        [unbalance]
-        mass_kg = 0.015                   # or mass_g
-        angle_deg = 90                    # or angle (rad)
-        counterbalance = false
-        [[runout]]                        # tread run-out terms; likewise [[rim_runout]]
-        order = 1
-        amplitude_mm = 0.2                # or amplitude_m / amplitude (m)
-        angle_deg = 0
-        [[stiffness_variation]]
-        order = 1
-        amplitude = 0.02                  # fraction (or amplitude_pct)
-
-    A run-out may instead be ``runout = {csv = "trace.csv"}`` (angle_deg,runout_mm ...
-    relative to the case file; ``time_ordered = true`` for a trace in time order)."""
-    data = read_toml("--case", path)
-    base = Path(path).parent
-    known = {
-        "mounting_angle",
-        "mounting_angle_deg",
-        "unbalance",
-        "runout",
-        "rim_runout",
-        "stiffness_variation",
-    }
-    for key in data:
-        if key not in known:
-            raise CliError(f"--case: unknown key {key!r} in {path}: allowed {sorted(known)}")
-    unbalance = None
-    counterbalance = False
-    if "unbalance" in data:
-        u = data["unbalance"]
-        if not isinstance(u, dict):
-            raise CliError("--case: [unbalance] must be a table with mass_kg, angle_deg")
-        allowed = {"mass_kg", "mass_g", "mass", "angle", "angle_deg", "counterbalance", "radius"}
-        for key in u:
-            if key not in allowed:
-                raise CliError(f"--case: unknown key unbalance.{key}: allowed {sorted(allowed)}")
-        masses = [k for k in ("mass_kg", "mass_g", "mass") if k in u]
-        if len(masses) != 1:
-            raise CliError("--case: [unbalance] needs exactly one of mass_kg, mass_g")
-        mass = u[masses[0]]
-        if masses[0] == "mass_g":
-            mass = _number("unbalance.mass_g", mass) * 1e-3
-        counterbalance = u.get("counterbalance", False)
-        if not isinstance(counterbalance, bool):
-            raise CliError("--case: unbalance.counterbalance must be true or false")
-        unbalance = Unbalance(
-            mass, u.get("angle", 0.0), u.get("radius"), angle_deg=u.get("angle_deg")
-        )
-    return Case(
-        unbalance=unbalance,
-        counterbalance=counterbalance,
-        runout=_series(Runout, "runout", data.get("runout"), base),
-        stiffness_variation=_series(
-            StiffnessVariation, "stiffness_variation", data.get("stiffness_variation"), base
-        ),
-        rim_runout=_series(Runout, "rim_runout", data.get("rim_runout"), base),
-        mounting_angle=data.get("mounting_angle", 0.0),
-        mounting_angle_deg=data.get("mounting_angle_deg"),
-    )
-
-
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise CliError(f"--case: {name} must be a number, not {value!r}")
-    return float(value)
-
-
-def _series(cls: Any, name: str, spec: Any, base: Path) -> Any:
-    if spec is None:
-        return None
-    if isinstance(spec, dict):
-        extra = set(spec) - {"csv", "time_ordered"}
-        if "csv" not in spec or extra:
-            raise CliError(f"--case: {name} as a table takes csv (and time_ordered)")
-        csv = Path(str(spec["csv"]))
-        csv = csv if csv.is_absolute() else base / csv
-        if not csv.is_file():
-            raise CliError(f"--case: {name}.csv: no such file: {csv}")
-        return cls.from_csv(csv, time_ordered=bool(spec.get("time_ordered", False)))
-    if not isinstance(spec, list) or not spec:
-        raise CliError(f"--case: {name} must be a list of [[{name}]] terms or {{csv = ...}}")
-    out = None
-    for i, term in enumerate(spec):
-        where = f"{name}[{i}]"
-        if not isinstance(term, dict):
-            raise CliError(f"--case: {where} must be a table with order, amplitude, angle_deg")
-        for key in term:
-            if key not in _TERM_KEYS:
-                raise CliError(f"--case: unknown key {where}.{key}: allowed {sorted(_TERM_KEYS)}")
-        amps = [k for k in term if k.startswith("amplitude")]
-        if len(amps) != 1:
-            raise CliError(f"--case: {where} needs exactly one amplitude key")
-        factor = _TERM_KEYS[amps[0]]
-        assert factor is not None
-        h = cls.harmonic(
-            _number(f"{where}.{amps[0]}", term[amps[0]]) * factor,
-            term.get("angle", 0.0),
-            term.get("order", 1),
-            angle_deg=term.get("angle_deg"),
-        )
-        out = h if out is None else out + h
-    return out
-
-
 def _montecarlo_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("study", help="study TOML file (required)")
     p.add_argument(
@@ -865,37 +812,67 @@ def _montecarlo_options(p: argparse.ArgumentParser) -> None:
 )
 def montecarlo(args: argparse.Namespace) -> None:
     from . import montecarlo as mc
+    from .montecarlo.runner import DASK_MISSING, require_dask
 
+    if args.scheduler:
+        try:
+            require_dask()
+        except ParameterError:
+            raise CliError(f"--scheduler: {DASK_MISSING}") from None
     _input_file("study", args.study)
     out = Path(_dataset_folder("--out", args.out))
     study = mc.Study.from_toml(args.study)
-    result = mc.run(
-        study,
-        args.n,
-        args.seed,
-        chunk_size=args.chunk_size,
-        out=args.out,
-        threads=args.threads,
-        progress=show_progress(args),
-        backend="dask" if args.scheduler else "local",
-        client=args.scheduler,
-        frame=False,
-    )
-    assert isinstance(result, mc.StudyResult)
+    try:
+        result = mc.run(
+            study,
+            args.n,
+            args.seed,
+            chunk_size=args.chunk_size,
+            out=args.out,
+            threads=args.threads,
+            progress=show_progress(args),
+            backend="dask" if args.scheduler else "local",
+            client=args.scheduler,
+        )
+    except ParameterError as e:
+        raise _other_run(e, args) from None
     columns = [c for c in study.output_columns() if "h1" in c or c in ("fz_pp", "fx_pp")]
     print("percentiles (N; from the dataset, within 0.1 %):")
     _print_table(mc.percentiles(result, columns, q=(0.5, 0.9, 0.99)))
+    print(f"wrote {result.rows} rows ({result.bytes / 1e6:.1f} MB) to {result.path}")
     stem = out.with_suffix("")
     if study.limits:
         ex = mc.exceedance(result, study.limits)
         _print_table(ex)
-        ex.to_csv(f"{stem}_exceedance.csv", index=False)
-        fig = mc.exceedance_plot(ex)
-        fig.savefig(f"{stem}_exceedance.png", dpi=120)
         first = next(iter(study.limits))
-        fig = mc.histogram(result, first, max(study.speeds_kmh), study.limits[first])
-        fig.savefig(f"{stem}_histogram.png", dpi=120)
-    print(f"wrote {result.rows} rows ({result.bytes / 1e6:.1f} MB) to {result.path}")
+        files = {
+            Path(f"{stem}_exceedance.csv"): lambda p: ex.to_csv(p, index=False),
+            Path(f"{stem}_exceedance.png"): lambda p: mc.exceedance_plot(ex).savefig(p, dpi=120),
+            Path(f"{stem}_histogram.png"): lambda p: mc.histogram(
+                result, first, max(study.speeds_kmh), study.limits[first]
+            ).savefig(p, dpi=120),
+        }
+        for path, write in files.items():
+            write(path)
+            print(f"wrote {path.resolve()}")
+
+
+#: Run parameters of a study dataset by their CLI flags.
+_RUN_FLAGS = {"n": "--n", "seed": "--seed", "chunk_size": "--chunk-size"}
+
+
+def _other_run(e: ParameterError, args: argparse.Namespace) -> Exception:
+    """A dataset written by another run, said with the CLI flag whose value differs."""
+    name = getattr(e, "parameter", "")
+    if name not in _RUN_FLAGS:
+        return e
+    allowed = str(getattr(e, "allowed", ""))
+    old = allowed.split(",", 1)[0]
+    flag = _RUN_FLAGS[name]
+    return CliError(
+        f"{flag}: {args.out} was written with {flag} {old}, not {getattr(e, 'value', '?')}:"
+        f" give {flag} {old} to resume it, or another --out"
+    )
 
 
 def _speed_range(text: str) -> tuple[float, ...]:
@@ -952,12 +929,19 @@ def _identify_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--known-unbalance-kg",
-        type=_real("--known-unbalance-kg", "kg", 0.0, units.UNBALANCE_MASS_MAX, low_inclusive=True),
+        type=_real(
+            "--known-unbalance-kg",
+            "kg",
+            0.0,
+            units.UNBALANCE_MASS_MAX,
+            low_inclusive=True,
+            hint=_grams_hint("--known-unbalance-kg"),
+        ),
         help="a balancer's unbalance mass, kg (default: unknown)",
     )
     p.add_argument(
         "--known-unbalance-angle-deg",
-        type=_real("--known-unbalance-angle-deg", "deg"),
+        type=_angle_deg("--known-unbalance-angle-deg"),
         default=0.0,
         help="material angle of the known unbalance, deg (default: 0)",
     )
@@ -1111,9 +1095,28 @@ def _fit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="TIRE.toml", help="fitted tire (TOML; required)")
     p.add_argument(
         "--drum-radius",
-        type=_real("--drum-radius", "m", low=0.0),
+        type=_drum_radius,
         default=None,
         help="targets measured on a drum of this radius, m (default: flat road)",
+    )
+
+
+def _target_line(e: ParameterError, path: Path) -> Exception:
+    """A bad cell of a targets file, said with the file's line number (the header is
+    line 1; blank lines, which the reader skips, are counted)."""
+    row = getattr(e, "row", None)
+    if not isinstance(row, int):
+        return e
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    filled = [i + 1 for i, text in enumerate(lines) if text.strip()]
+    if row + 1 >= len(filled):
+        return e
+    column = getattr(e, "column", "?")
+    allowed = str(getattr(e, "allowed", "")).split(" (row ")[0]
+    value = getattr(e, "value", "?")
+    return CliError(
+        f"TARGETS: {path} line {filled[row + 1]}, column {column}: {value!r} is invalid:"
+        f" allowed {allowed}"
     )
 
 
@@ -1153,13 +1156,16 @@ def fit(args: argparse.Namespace) -> None:
             free = [f.strip() for f in args.free.split(",")]
             if not all(free):
                 raise CliError(f"--free: not a comma-separated list of fields: {args.free!r}")
-        result = fit_tire(
-            args.targets,
-            start=start,
-            free=free,
-            drum_radius=args.drum_radius,
-            progress=progress,
-        )
+        try:
+            result = fit_tire(
+                args.targets,
+                start=start,
+                free=free,
+                drum_radius=args.drum_radius,
+                progress=progress,
+            )
+        except ParameterError as e:
+            raise _target_line(e, Path(args.targets)) from None
     print(result.report())
     result.tire.to_toml(out)
     print(f"wrote {out.resolve()}")
@@ -1190,8 +1196,57 @@ def error_line(e: BaseException) -> str:
     return f"{PROG}: error: {text}"
 
 
+class _PipeSafe(io.TextIOBase):
+    """stdout that turns a closed reader (``tirering ... | head``) into silence: the
+    first BrokenPipeError points the stream's file descriptor at /dev/null and every
+    later line is dropped, so the command finishes its work and writes its files."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def _closed_reader(self) -> None:
+        self.broken = True
+        try:  # the interpreter's final flush of the real stdout then succeeds
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, self._stream.fileno())
+            os.close(null)
+        except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+            pass
+
+    def write(self, text: str) -> int:
+        if not self.broken:
+            try:
+                self._stream.write(text)
+                self._stream.flush()
+            except BrokenPipeError:
+                self._closed_reader()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._closed_reader()
+
+    def isatty(self) -> bool:
+        return bool(self._stream.isatty())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``tirering`` command: 0 on success, 2 on any mistake."""
+    """Entry point of the ``tirering`` command: 0 on success, 2 on any mistake. A
+    reader that stops early (a pipe into ``head``) does not stop the work."""
+    stdout = sys.stdout
+    sys.stdout = _PipeSafe(stdout)
+    try:
+        return _main(argv)
+    finally:
+        sys.stdout.flush()
+        sys.stdout = stdout
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         COMMANDS[args.command].run(args)

@@ -152,8 +152,8 @@ def solve_contact(
         kwargs["omega"] = require_real(
             "omega", omega, f"finite, >= 0 and <= {top:.4g} rad/s", lambda v: 0 <= v <= top
         )
-    if speed_kmh is not None:
-        kwargs["speed"] = units.speed_kmh(speed_kmh) * KMH
+    if speed_kmh is not None and units.speed_kmh(speed_kmh, allow_zero=True) > 0:
+        kwargs["speed"] = units.speed_kmh(speed_kmh) * KMH  # 0 km/h: at rest, as omitted
     if effective_radius is not None:
         kwargs["effective_radius"] = require_real(
             "effective_radius", effective_radius, "finite and > 0 m", lambda v: v > 0

@@ -170,14 +170,17 @@ def crossover_vs_angle(
 # --- Monte-Carlo studies -------------------------------------------------------
 
 
-def histogram(
-    source: Any, output: str, speed_kmh: float, limit: float | None = None, bins: int = 60
+def count_histogram(
+    counts: np.ndarray,
+    edges: np.ndarray,
+    output: str,
+    speed_kmh: float,
+    limit: float | None = None,
 ) -> Figure:
-    """Histogram of one output at one speed (matplotlib Figure) from a study's DataFrame
-    or dataset (scanned, not loaded: :func:`tirering.montecarlo.histogram_counts`)."""
-    from .montecarlo.stats import histogram_counts
-
-    counts, edges = histogram_counts(source, output, speed_kmh, bins)
+    """Histogram of one output (N) at one speed (km/h) from its bin ``counts`` and bin
+    ``edges`` (N; ``len(counts) + 1`` of them, as
+    :func:`tirering.montecarlo.histogram_counts` returns them), with the ``limit`` (N)
+    as a vertical line."""
     fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
     ax.stairs(counts, edges, fill=True)
     if limit is not None:
@@ -185,18 +188,28 @@ def histogram(
         ax.legend()
     ax.set_xlabel(f"{output} (N)")
     ax.set_ylabel("samples")
-    ax.set_title(f"{output} at {speed_kmh:g} km/h ({int(counts.sum())} samples)")
+    ax.set_title(f"{output} at {speed_kmh:g} km/h ({int(np.sum(counts))} samples)")
     return fig
 
 
 def exceedance_plot(table: pd.DataFrame) -> Figure:
-    """Exceedance probability against speed, one line per output/limit."""
+    """Exceedance probability against speed (km/h), one line per output/limit (N), from
+    the table :func:`tirering.montecarlo.exceedance` returns. The axis is logarithmic
+    above the smallest non-zero probability and linear below it (symlog), so a speed
+    where no sample exceeds the limit shows as a point on 0."""
     fig, ax = plt.subplots(figsize=(6, 3.8), constrained_layout=True)
+    positive = table.probability[table.probability > 0]
+    zero = bool((table.probability == 0).any())
     for (name, lim), g in table.groupby(["output", "limit"]):
         ax.plot(g.speed_kmh, g.probability, "o-", label=f"{name} > {lim:g} N")
     ax.set_xlabel("speed (km/h)")
     ax.set_ylabel("exceedance probability")
-    ax.set_yscale("log")
+    floor = float(positive.min()) if len(positive) else 1.0
+    if len(positive):
+        ax.set_yscale("symlog", linthresh=floor, linscale=0.5)
+    if zero:
+        ax.set_ylim(bottom=-0.2 * floor)  # the points on 0 whole, above the axis
+        ax.text(0.01, 0.02, "0: no sample above the limit", transform=ax.transAxes, fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     return fig
@@ -227,7 +240,7 @@ def uniformity_forecast(
             continue
         color = f"C{i}"
         pp, sd = g.peak_to_peak.to_numpy(), g.sd_peak_to_peak.to_numpy()
-        ax.plot(g.speed_kmh, pp, "-", color=color, label=f"{names[s]} H{order} forecast")
+        ax.plot(g.speed_kmh, pp, "-o", ms=3, color=color, label=f"{names[s]} H{order} forecast")
         ax.fill_between(
             g.speed_kmh, np.maximum(pp - 2 * sd, 0.0), pp + 2 * sd, color=color, alpha=0.2
         )
@@ -265,35 +278,39 @@ _FIT_PANELS = {
 }
 
 
+def fit_load_grid(result: Any, n: int = 12) -> np.ndarray:
+    """``n`` loads (N) from 0.25 to 1.15 times the range of the spindle targets of a
+    :class:`tirering.fit.FitResult`: the default grid of :func:`fit_curves`' model."""
+    res = result.residuals
+    loads = res.load[res.quantity.isin(list(_FIT_PANELS))]
+    if loads.empty:
+        raise ValueError("no spindle quantity (deflection, contact_length, ...) among the targets")
+    return np.linspace(0.25 * loads.min(), 1.15 * loads.max(), n)
+
+
 def fit_curves(
     result: Any,
-    loads: Sequence[float] | None = None,
+    model: pd.DataFrame,
     reference: pd.DataFrame | None = None,
     title: str | None = None,
 ) -> Figure:
     """Model against targets for a :class:`tirering.fit.FitResult`: one panel per
     spindle quantity among the targets (deflection, contact length, tangent stiffness,
-    rolling radius) against load. Lines: the fitted tire's coupled static state on a
-    load grid (``loads``; default 0.25..1.15 x the target loads); markers with +-sd
+    rolling radius) against load. Lines: ``model``, the fitted tire's coupled static
+    states (columns ``load`` in N and ``deflection``, ``contact_length``,
+    ``effective_radius`` in m, ``tangent_vertical_stiffness`` in N/m: one row per
+    :func:`tirering.static_state` on e.g. :func:`fit_load_grid`); markers with +-sd
     bars: the targets; dashed: ``reference`` (columns quantity, load, value, e.g. the
     MF 6.1 curves from :func:`tirering.tir.mf61_targets` on a finer load grid)."""
-    from .rolling import static_state
-
     res = result.residuals
     shown = [q for q in _FIT_PANELS if (res.quantity == q).any()]
     if not shown:
         raise ValueError("no spindle quantity (deflection, contact_length, ...) among the targets")
-    target_loads = res.load[res.quantity.isin(shown)]
-    grid = (
-        np.linspace(0.25 * target_loads.min(), 1.15 * target_loads.max(), 12)
-        if loads is None
-        else np.asarray(loads, dtype=float)
-    )
-    states = [static_state(result.tire, float(f), 0.0) for f in grid]
+    model = model.sort_values("load")
     fig, axes = plt.subplots(1, len(shown), figsize=(4.2 * len(shown), 3.6), squeeze=False)
     for ax, q in zip(axes[0], shown, strict=True):
         key, scale, label = _FIT_PANELS[q]
-        ax.plot(grid / 1e3, [s[key] * scale for s in states], label="model (fitted)")
+        ax.plot(model.load / 1e3, model[key] * scale, label="model (fitted)")
         rows = res[res.quantity == q]
         ax.errorbar(
             rows.load / 1e3,

@@ -24,15 +24,21 @@ Rooms: :mod:`.study` (the schema), :mod:`.runner` (evaluation, backends),
 """
 
 from ..assembly import balance, match_mounting, match_mounting_rfv
-from ..plot import exceedance_plot, histogram
+from ..plot import exceedance_plot
 from .dataset import StudyResult
-from .runner import FRAME_ROWS, evaluate_chunk, run
+from .runner import evaluate_chunk, run
 from .sketch import QuantileSketch
-from .stats import exceedance, histogram_counts, percentiles, sensitivity, summarize
+from .stats import (
+    exceedance,
+    histogram,
+    histogram_counts,
+    percentiles,
+    sensitivity,
+    summarize,
+)
 from .study import OUTPUT_KINDS, STUDY_FIELDS, Study
 
 __all__ = [
-    "FRAME_ROWS",
     "QuantileSketch",
     "StudyResult",
     "histogram_counts",

@@ -20,6 +20,7 @@ file systems), so it is whole or absent; object stores write an object at once.
 from __future__ import annotations
 
 import json
+import math
 import re
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
@@ -37,6 +38,7 @@ import pyarrow.fs as pafs
 import pyarrow.parquet as pq
 
 from ..errors import parameter_error
+from .sketch import QuantileSketch
 
 STUDY_FILE = "_tirering_study.json"
 FORMAT = "tirering-study-dataset/1"
@@ -194,12 +196,7 @@ def prepare(out: str | Path, info: RunInfo) -> dict[tuple[int, float], int]:
         if fs.get_file_info(study_path).type == pafs.FileType.File:
             on_disk = RunInfo.from_json(_read_text(fs, study_path), study_path)
             if on_disk.fingerprint != info.fingerprint:
-                raise parameter_error(
-                    "out",
-                    str(out),
-                    "a new path, or the same study, seed, n and chunk_size as the run that "
-                    "wrote it",
-                )
+                raise _other_run(out, on_disk, info)
         elif fs.get_file_info(pafs.FileSelector(root)):
             raise parameter_error(
                 "out", str(out), "an empty or new directory, or a tirering study dataset"
@@ -209,6 +206,26 @@ def prepare(out: str | Path, info: RunInfo) -> dict[tuple[int, float], int]:
     if fs.get_file_info(study_path).type != pafs.FileType.File:
         _write_bytes(fs, study_path, info.to_json().encode())
     return found
+
+
+def _other_run(out: str | Path, on_disk: RunInfo, info: RunInfo) -> Exception:
+    """The ParameterError for a dataset written by another run: it names the first
+    run parameter that differs and the value the dataset was written with."""
+    for name in ("n", "seed", "chunk_size", "method", "speeds_kmh"):
+        old, new = getattr(on_disk, name), getattr(info, name)
+        if old != new:
+            return parameter_error(
+                name,
+                new,
+                f"{old!r}, the {name} of the run that wrote {out} (resume it with that), or a"
+                " new --out / out= path",
+            )
+    return parameter_error(
+        "out",
+        str(out),
+        "a new path, or the same study (distributions, tire, load, limits) as the run"
+        " that wrote it",
+    )
 
 
 def write_part(out: str, info: RunInfo, chunk: int, speed_kmh: float, frame: pd.DataFrame) -> int:
@@ -367,6 +384,43 @@ class StudyResult:
         """Per speed and output: valid and failed sample counts, the 50/90/99/99.9 %
         percentiles (sketch, relative error 1e-3) and, for the study's limits, the exact
         exceedance count and probability. Computed on first access by one scan."""
-        from .stats import summarize
-
         return summarize(self)
+
+
+#: Percentiles of :attr:`StudyResult.summary`.
+SUMMARY_QUANTILES = (0.5, 0.9, 0.99, 0.999)
+
+
+def summarize(result: StudyResult, relative_error: float = 1e-3) -> pd.DataFrame:
+    """Per speed and output of a dataset: ``n_ok``, ``n_failed``, percentiles ``p50``
+    .. ``p99.9`` (sketch) and, where the study sets a limit, the exact ``exceed_count``
+    and ``exceed_probability``. One scan per speed."""
+    outputs = list(result.info.outputs)
+    rows = []
+    for v in result.speeds_kmh:
+        sk = {c: QuantileSketch(relative_error) for c in outputs}
+        above = dict.fromkeys(outputs, 0)
+        n_all = 0
+        for b in result.batches(["ok", *outputs], v):
+            n_all += b["ok"].size
+            ok = b["ok"].astype(bool)
+            for c in outputs:
+                x = b[c][ok]
+                sk[c].add(x)
+                if c in result.info.limits:
+                    above[c] += int(np.count_nonzero(x > result.info.limits[c]))
+        for c in outputs:
+            n_ok = sk[c].count
+            row: dict[str, object] = {
+                "speed_kmh": v,
+                "output": c,
+                "n_ok": n_ok,
+                "n_failed": n_all - n_ok,
+            }
+            row.update({f"p{100 * p:g}": sk[c].quantile(p) for p in SUMMARY_QUANTILES})
+            lim = result.info.limits.get(c)
+            row["limit"] = lim if lim is not None else math.nan
+            row["exceed_count"] = above[c] if lim is not None else 0
+            row["exceed_probability"] = above[c] / n_ok if lim is not None and n_ok else math.nan
+            rows.append(row)
+    return pd.DataFrame(rows)

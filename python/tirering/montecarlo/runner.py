@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import pandas as pd
@@ -20,9 +20,17 @@ from . import dataset
 from .dataset import RunInfo, StudyResult
 from .study import OUTPUT_KINDS, Study
 
-#: Below this many rows (samples x speeds) ``run(out=...)`` returns a DataFrame unless
-#: ``frame=False``; from it on, a :class:`StudyResult` unless ``frame=True``.
-FRAME_ROWS = 10**6
+#: The one line that says how to get the Dask backend.
+DASK_MISSING = "Dask is not installed: pip install 'tirering[dask]'"
+
+
+def require_dask() -> None:
+    """Raise a ParameterError naming ``backend`` with the install command when
+    ``dask.distributed`` cannot be imported (checked before any work)."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise parameter_error("backend", "dask", f"'local' ({DASK_MISSING})") from None
 
 
 def evaluate_chunk(
@@ -104,6 +112,38 @@ def write_chunk(
     return ChunkWritten(chunk, rows, size)
 
 
+@overload
+def run(
+    study: Study | Mapping[str, Any] | str | Path,
+    n: int,
+    seed: int = 0,
+    *,
+    backend: str = "local",
+    client: Any = None,
+    chunk_size: int = 10_000,
+    out: None = None,
+    threads: int | None = None,
+    method: str = "linear",
+    progress: bool = True,
+) -> pd.DataFrame: ...
+
+
+@overload
+def run(
+    study: Study | Mapping[str, Any] | str | Path,
+    n: int,
+    seed: int = 0,
+    *,
+    backend: str = "local",
+    client: Any = None,
+    chunk_size: int = 10_000,
+    out: str | Path,
+    threads: int | None = None,
+    method: str = "linear",
+    progress: bool = True,
+) -> StudyResult: ...
+
+
 def run(
     study: Study | Mapping[str, Any] | str | Path,
     n: int,
@@ -116,14 +156,15 @@ def run(
     threads: int | None = None,
     method: str = "linear",
     progress: bool = True,
-    frame: bool | None = None,
 ) -> pd.DataFrame | StudyResult:
     """Run ``n`` samples of a study (a :class:`Study`, a dict, or a TOML path).
 
     ``backend="local"`` evaluates chunk by chunk in this process (rayon, ``threads``; no
     Dask import); ``backend="dask"`` sends one task per chunk to a ``dask.distributed``
-    cluster (``client``: a Client or a scheduler address). ``method="time"`` evaluates
-    every sample by time stepping instead of the linearised solver (tens of
+    cluster (``client``: a Client or a scheduler address); without Dask installed it is
+    a ParameterError naming the fix (``pip install 'tirering[dask]'``) before any work.
+    ``method="time"`` evaluates every sample by time stepping instead of the linearised
+    solver (tens of
     milliseconds per sample and speed; for checking the fast solver on a population).
     With tire-parameter scatter, ``method="linear"`` builds each sample's own setup and
     linear model (exact); ``method="first_order"`` (opt-in) evaluates the linear model
@@ -132,15 +173,14 @@ def run(
     second order in the scatter), hundreds of times faster.
 
     Without ``out`` the rows are gathered into one DataFrame (sorted by speed and
-    sample). With ``out`` (a directory path, or a URL pyarrow or fsspec understands
+    sample) and returned. With ``out`` (a directory path, or a URL pyarrow or fsspec understands
     that every worker can reach) each chunk is written as a partitioned Parquet dataset
     (:mod:`tirering.montecarlo.dataset`) by whoever computed it: with Dask, the workers
     write and send back only the chunk's row count and size. A run started again with
     the same study, seed, n, chunk size and method computes only the chunks not fully
     written; a part of another run, a foreign or a corrupt file is refused with a
-    ParameterError and nothing is overwritten. The result is then a
-    :class:`StudyResult` (path, rows, ``summary``, ``.to_pandas()``) when
-    ``frame=False`` or from :data:`FRAME_ROWS` rows on, else the DataFrame."""
+    ParameterError and nothing is overwritten. The result is then always a
+    :class:`StudyResult` (path, rows, ``summary``, ``.to_pandas()`` for the rows)."""
     if not isinstance(study, Study):
         study = Study.from_toml(study) if isinstance(study, str | Path) else Study.from_dict(study)
     for name, v, lo in (("n", n, 1), ("chunk_size", chunk_size, 1), ("seed", seed, 0)):
@@ -152,10 +192,8 @@ def run(
         raise parameter_error("method", method, "'linear', 'first_order' or 'time'")
     if backend not in ("local", "dask"):
         raise parameter_error("backend", backend, "'local' or 'dask'")
-    if frame is not None and not isinstance(frame, bool):
-        raise parameter_error("frame", frame, "True, False or None")
-    if out is None and frame is False:
-        raise parameter_error("frame", frame, "True or None without out= (rows stay in memory)")
+    if backend == "dask":
+        require_dask()
     n, seed, chunk_size = int(n), int(seed), int(chunk_size)
     chunks = _chunks(n, chunk_size)
     bar = tqdm(total=len(chunks), desc="monte carlo", unit="chunk", disable=not progress)
@@ -223,7 +261,4 @@ def run(
         bar.close()
         if own is not None:
             own.close()
-    result = StudyResult.open(target)
-    if frame or (frame is None and result.rows < FRAME_ROWS):
-        return result.to_pandas()
-    return result
+    return StudyResult.open(target)

@@ -13,17 +13,29 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from ..errors import parameter_error
-from .dataset import StudyResult
+from .dataset import SUMMARY_QUANTILES, StudyResult, summarize
 from .sketch import QuantileSketch
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Source = pd.DataFrame | StudyResult | str | Path
 _NOT_INPUTS = {"sample", "speed_kmh", "ok", "error"}
-SUMMARY_QUANTILES = (0.5, 0.9, 0.99, 0.999)
+__all__ = [
+    "SUMMARY_QUANTILES",
+    "exceedance",
+    "histogram",
+    "histogram_counts",
+    "percentiles",
+    "sensitivity",
+    "summarize",
+]
 
 
 def _source(source: Source) -> pd.DataFrame | StudyResult:
@@ -206,36 +218,13 @@ def histogram_counts(
     return counts, edges
 
 
-def summarize(result: StudyResult, relative_error: float = 1e-3) -> pd.DataFrame:
-    """Per speed and output of a dataset: ``n_ok``, ``n_failed``, percentiles ``p50``
-    .. ``p99.9`` (sketch) and, where the study sets a limit, the exact ``exceed_count``
-    and ``exceed_probability``. One scan per speed."""
-    outputs = list(result.info.outputs)
-    rows = []
-    for v in result.speeds_kmh:
-        sk = {c: QuantileSketch(relative_error) for c in outputs}
-        above = dict.fromkeys(outputs, 0)
-        n_all = 0
-        for b in result.batches(["ok", *outputs], v):
-            n_all += b["ok"].size
-            ok = b["ok"].astype(bool)
-            for c in outputs:
-                x = b[c][ok]
-                sk[c].add(x)
-                if c in result.info.limits:
-                    above[c] += int(np.count_nonzero(x > result.info.limits[c]))
-        for c in outputs:
-            n_ok = sk[c].count
-            row: dict[str, object] = {
-                "speed_kmh": v,
-                "output": c,
-                "n_ok": n_ok,
-                "n_failed": n_all - n_ok,
-            }
-            row.update({f"p{100 * p:g}": sk[c].quantile(p) for p in SUMMARY_QUANTILES})
-            lim = result.info.limits.get(c)
-            row["limit"] = lim if lim is not None else math.nan
-            row["exceed_count"] = above[c] if lim is not None else 0
-            row["exceed_probability"] = above[c] / n_ok if lim is not None and n_ok else math.nan
-            rows.append(row)
-    return pd.DataFrame(rows)
+def histogram(
+    source: Source, output: str, speed_kmh: float, limit: float | None = None, bins: int = 60
+) -> Figure:
+    """Histogram (a matplotlib Figure) of one output (N) at one speed (km/h) from a
+    study's DataFrame or dataset (scanned, not loaded: :func:`histogram_counts`), with
+    the ``limit`` (N) as a vertical line."""
+    from ..plot import count_histogram
+
+    counts, edges = histogram_counts(source, output, speed_kmh, bins)
+    return count_histogram(counts, edges, output, speed_kmh, limit)

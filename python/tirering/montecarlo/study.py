@@ -11,12 +11,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..casefile import read_toml
 from ..errors import parameter_error, require_int, require_real
 from ..machine import check_direction, check_drum_radius, min_drum_radius
 from ..nonuniformity import Runout
@@ -319,14 +319,7 @@ class Study:
     def from_toml(cls, path: str | Path) -> Study:
         """Read and validate a study TOML file."""
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as e:
-            raise parameter_error("study", str(p), f"valid TOML ({e})") from None
-        except UnicodeDecodeError:
-            raise parameter_error("study", str(p), "a UTF-8 text (TOML) file") from None
-        except OSError as e:
-            raise parameter_error("study", str(p), f"a readable TOML file ({e.strerror})") from None
+        data = read_toml(p, "study")
         return cls.from_dict(data, base_dir=p.parent)
 
     def core(self) -> dict[str, Any]:
