@@ -5,10 +5,13 @@ Public names: ``tirering.__all__`` and, for every module of the package, its
 ``__all__`` or else the functions and classes it defines without a leading underscore;
 for a public class also its public methods and properties defined in tirering. A float
 parameter (annotated ``float``, ``float | None``, ...) says its unit when its name
-carries one (``speed_kmh``, ``angle_deg``, ``amplitude_mm``), or when the docstring
-names the parameter and a unit follows within the same sentence: an SI symbol (m, N,
-N/m, kg, s, rad, Hz, ...), ``deg``, ``km/h``, ``%``, or a word for a plain number
-(fraction, ratio, relative, dimensionless, factor).
+carries one (``speed_kmh``, ``angle_deg``, ``amplitude_mm``), when the docstring
+names the parameter and a unit follows within the same sentence (an SI symbol: m, N,
+N/m, kg, s, rad, Hz, ...; ``deg``, ``km/h``, ``%``; or a word for a plain number:
+fraction, ratio, relative, dimensionless, factor), when the docstring refers to another
+function (``as :func:`simulate```) that gives it, or when the parameter is one of the
+shared options whose checker in :mod:`tirering.units` (``units.window``,
+``units.node_spacing`` ...) documents it, once for every function.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from types import ModuleType
 import pytest
 
 import tirering
+from tirering import units
 
 #: Unit tokens accepted after a parameter's name in its docstring.
 UNITS = (
@@ -98,15 +102,37 @@ def _is_float(annotation: object) -> bool:
     )
 
 
-def says_unit(name: str, doc: str) -> bool:
-    """The docstring gives the unit of parameter ``name``."""
+def says_unit(name: str, doc: str, seen: frozenset[str] = frozenset()) -> bool:
+    """The docstring gives the unit of parameter ``name`` (itself, through a function
+    it refers to, or through the shared option's checker in tirering.units)."""
     if NAMED_UNIT.search(name):
         return True
     for m in re.finditer(rf"(?<![\w.]){re.escape(name)}(?!\w)", doc):
         sentence = re.split(r"(?<=[.;])\s", doc[m.end() : m.end() + 160], maxsplit=1)[0]
         if UNIT.search(sentence) or PLAIN.search(sentence):
             return True
-    return False
+    for ref in re.findall(r":(?:func|meth):`~?([\w.]+)`", doc):
+        target = _lookup(ref)
+        if target is not None and ref not in seen and name in _parameters(target):
+            if says_unit(name, _doc(target), seen | {ref}):
+                return True
+    checker = getattr(units, name, None)
+    return callable(checker) and bool(UNIT.search(_doc(checker)) or PLAIN.search(_doc(checker)))
+
+
+def _lookup(ref: str) -> object | None:
+    """The public object a docstring reference names (``simulate``, ``Tire.from_tir``)."""
+    for name, obj in OBJECTS.items():
+        if name == ref or name.endswith("." + ref):
+            return obj
+    return None
+
+
+def _parameters(obj: object) -> list[str]:
+    try:
+        return list(inspect.signature(obj).parameters)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return []
 
 
 def float_parameters(obj: Callable[..., object]) -> list[str]:

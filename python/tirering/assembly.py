@@ -30,8 +30,9 @@ def match_mounting(tire_runout: Any, rim_runout: Any, order: int = 1) -> float:
 
 
 def balance(mass: float, angle: float, radius: float, rim_radius: float) -> tuple[float, float]:
-    """Counterweight (kg, rim angle rad) that cancels a tread unbalance ``mass`` at
-    ``angle`` and ``radius``: m_c R_c = m_a R_ua, opposite."""
+    """Counterweight (kg, rim angle rad) that cancels a tread unbalance ``mass`` (kg) at
+    ``angle`` (rad) and ``radius`` (m) with a weight on ``rim_radius`` (m): m_c R_c =
+    m_a R_ua, opposite."""
     return mass * radius / rim_radius, (angle + math.pi) % (2 * math.pi)
 
 
@@ -50,7 +51,7 @@ def match_mounting_rfv(
     """Mounting angle (rad) that minimises the predicted H1 peak-to-peak of ``signal``
     (default the RFV) at ``speed_kmh`` for the given tire and rim run-out and optional
     unbalance, by a scan of ``steps`` angles with the fast solver refined by a parabola
-    through the best three. Returns (angle, H1 peak-to-peak at it)."""
+    through the best three, at ``load`` (N). Returns (angle, H1 peak-to-peak at it)."""
     from .rolling import steady_harmonics
 
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 8:

@@ -83,6 +83,7 @@ def command(name: str, help: str, *options: Option) -> Callable[..., Any]:
 
 
 def add_tire(p: argparse.ArgumentParser) -> None:
+    """``--tire FILE``: a TOML or .tir tire (default: the paper's)."""
     p.add_argument(
         "--tire",
         metavar="FILE",
@@ -101,6 +102,7 @@ ANGLE_DEG_MAX = 360.0
 
 
 def add_load(p: argparse.ArgumentParser) -> None:
+    """``--load`` (N), at least LOAD_MIN; a smaller value is refused as one typed in kN."""
     p.add_argument(
         "--load",
         type=_real(
@@ -140,6 +142,7 @@ def _road_text(drum_radius: float | None) -> str:
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress bars."""
     p.add_argument(
         "--quiet", action="store_true", help="no progress bars (default: shown on a terminal)"
     )
@@ -344,6 +347,7 @@ def _reproduce_options(p: argparse.ArgumentParser) -> None:
     add_quiet,
 )
 def reproduce(args: argparse.Namespace) -> None:
+    """``tirering reproduce``: the paper's figures and tables into ``--out``."""
     from .paper import SPEEDS
     from .paper import reproduce as run
 
@@ -396,6 +400,7 @@ def _frequencies_options(p: argparse.ArgumentParser) -> None:
     add_tire,
 )
 def frequencies(args: argparse.Namespace) -> None:
+    """``tirering frequencies``: the ring's wave frequencies (Hz) per mode."""
     tire = load_tire(args.tire)
     omega = args.speed_kmh * units.KMH / tire.free_radius
     f = natural_frequencies(tire, n_max=args.n_max, omega=omega)
@@ -452,6 +457,7 @@ CONTACT_LINES = (
     add_tire,
 )
 def contact(args: argparse.Namespace) -> None:
+    """``tirering contact``: one standalone-ring contact and its resultants."""
     tire = load_tire(args.tire)
     c = solve_contact(
         tire,
@@ -586,6 +592,7 @@ _CASE_OPTIONS = (
     add_quiet,
 )
 def harmonics(args: argparse.Namespace) -> None:
+    """``tirering harmonics``: spindle-force harmonics per speed and order."""
     csv = _writable("--csv", args.csv) if args.csv else None
     if args.both_directions and args.direction != "forward":
         raise CliError("--direction: not together with --both-directions (which runs both)")
@@ -811,6 +818,8 @@ def _montecarlo_options(p: argparse.ArgumentParser) -> None:
     add_quiet,
 )
 def montecarlo(args: argparse.Namespace) -> None:
+    """``tirering montecarlo``: a study into a dataset, its percentiles and, with limits,
+    the exceedance table and figures beside ``--out`` (each file named as written)."""
     from . import montecarlo as mc
     from .montecarlo.runner import DASK_MISSING, require_dask
 
@@ -996,6 +1005,7 @@ def _identify_options(p: argparse.ArgumentParser) -> None:
     add_load,
 )
 def identify_command(args: argparse.Namespace) -> None:
+    """``tirering identify``: sources from measured harmonics and the HSU forecast."""
     from .identify import identify, read_measurements
     from .plot import uniformity_forecast
 
@@ -1135,6 +1145,7 @@ def _start_tire(text: str) -> Tire:
     add_quiet,
 )
 def fit(args: argparse.Namespace) -> None:
+    """``tirering fit``: a tire fitted to targets (CSV) or built from a .tir file."""
     from .fit import fit_tir, fit_tire
 
     if (args.targets is None) == (args.tir is None):

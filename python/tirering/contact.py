@@ -124,7 +124,8 @@ def solve_contact(
     along the line of centres), and the spin as ``omega`` (rad/s, default 0; a magnitude,
     ``direction`` gives its sense) or ``speed_kmh`` (omega = V / R_e solved as a fixed
     point; V is the drum surface speed on a drum). R_e is solved so that the tread enters
-    the contact unsheared, unless ``effective_radius`` prescribes it. ``node_spacing`` is
+    the contact unsheared, unless ``effective_radius`` (m) prescribes it. ``tol`` (m) bounds
+    the last Newton step's max|dU|. ``node_spacing`` is
     the largest arc length R dphi between nodes (m, within :data:`units.NODE_SPACING`),
     ``window`` the half-width of the node window (rad). ``method="substitution"`` runs
     plain substitution, which diverges for realistic tread stiffness (kept to show it).
@@ -192,7 +193,8 @@ def load_deflection(
     **options: Any,
 ) -> pd.DataFrame:
     """Load–deflection table of the standalone ring on the flat road, or on the drum
-    (``drum_radius``, ``direction`` or ``machine`` among the ``options``).
+    (``drum_radius``, ``direction`` or ``machine`` among the ``options``), spinning at
+    ``omega`` (rad/s).
 
     Columns: load (N), deflection (m), loaded_radius, effective_radius, contact_length
     (m), secant_stiffness = load/deflection and tangent_stiffness = dFz/d(deflection)
@@ -251,8 +253,8 @@ def tread_kinematics(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The tread law on its own (SPEC §4, §10), the one every solver uses: tread height
     ``u_s`` and tip shear ``v_s`` (m) at angles ``phi`` (rad) of tips stuck to the flat
-    road, or to the drum ``drum_radius``, at ``loaded_radius`` below the ring centre
-    with rolling radius ``effective_radius``, the ring displaced by ``u_b``, ``v_b``,
+    road, or to the drum ``drum_radius`` (m), at ``loaded_radius`` (m) below the ring
+    centre with rolling radius ``effective_radius`` (m), the ring displaced by ``u_b``, ``v_b``,
     ``beta`` (like ``phi``; zero if not given). A node is in contact where ``u_s < h0``.
     ``window`` only sets the bound on the drum radius."""
     tire = units.tire(tire)

@@ -59,6 +59,7 @@ def fit_tire(
     multiplies the rows' weights per quantity. Fields that must be > 0 are fitted in
     log space within [start/100, start*100], zero-allowed ones linearly with bound 0.
     ``progress``: a tqdm bar for fits longer than a second (None: when on a terminal).
+    ``drum_radius`` (m): the targets were measured on a drum of that radius.
 
     Bad targets are ParameterErrors naming the row and column. The result names the
     free parameters the targets do not determine and the targets no free parameter

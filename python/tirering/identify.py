@@ -784,8 +784,10 @@ def identify(
     ``runout``, ``rim_runout``, ``stiffness_variation``; with more than one mounting angle
     in the data the run-out is split into tread (``runout``) and ``rim_runout``,
     otherwise ``runout`` is the assembly run-out. ``counterbalance``: the unknown
-    unbalance has a rim counterweight (SPEC §5). Rank deficiency is reported
-    (``identifiable``, ``confounded``), never raised."""
+    unbalance has a rim counterweight (SPEC §5). ``drum_radius`` (m): the machine's road
+    wheel (None: the flat road). ``model_error``: the fast solver's error, a fraction of
+    the force scale. Rank deficiency is reported (``identifiable``, ``confounded``),
+    never raised."""
     if not isinstance(tire, Tire):
         raise parameter_error("tire", type(tire).__name__, "a tirering.Tire")
     load = require_real("load", load, "finite and > 0 N", lambda v: v > 0)

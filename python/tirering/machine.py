@@ -34,7 +34,7 @@ _DRUM_ALLOWED = "finite and > 0 m (None: the flat road)"
 
 
 def check_drum_radius(drum_radius: Any) -> float | None:
-    """``drum_radius`` as a float (or None); a ParameterError naming ``drum_radius``
+    """``drum_radius`` (m) as a float (or None); a ParameterError naming ``drum_radius``
     unless it is a finite real number > 0. The tire-dependent lower bound is the
     core's (:func:`min_drum_radius`)."""
     if drum_radius is None:
@@ -78,17 +78,19 @@ class Machine:
 
     @classmethod
     def flat(cls, direction: str = "forward", load: float | None = None) -> Machine:
-        """The flat road (SPEC §4)."""
+        """The flat road (SPEC §4); ``load`` (N) as in :class:`Machine`."""
         return cls(None, direction, load)
 
     @classmethod
     def lsu(cls, direction: str = "forward", load: float | None = None) -> Machine:
-        """A low-speed uniformity machine: 854 mm road wheel (R_d = 0.4267 m)."""
+        """A low-speed uniformity machine: 854 mm road wheel (R_d = 0.4267 m); ``load``
+        (N) as in :class:`Machine`."""
         return cls(LSU_DRUM_RADIUS, direction, load)
 
     @classmethod
     def hsu(cls, direction: str = "forward", load: float | None = None) -> Machine:
-        """A high-speed uniformity machine: 1.707 m road wheel (R_d = 0.8535 m)."""
+        """A high-speed uniformity machine: 1.707 m road wheel (R_d = 0.8535 m); ``load``
+        (N) as in :class:`Machine`."""
         return cls(HSU_DRUM_RADIUS, direction, load)
 
     def reversed(self) -> Machine:
@@ -105,7 +107,7 @@ def resolve(
 ) -> tuple[dict[str, Any], float | None]:
     """The core's machine options ``{"drum_radius": ..., "direction": ...}`` and the load
     from the plain keywords or a :class:`Machine` (not both), with ``load`` falling back to
-    ``machine.load`` and then ``default_load``."""
+    ``machine.load`` and then ``default_load`` (N)."""
     if machine is not None:
         if not isinstance(machine, Machine):
             raise parameter_error("machine", machine, "a tirering.Machine or None")

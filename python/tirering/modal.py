@@ -73,7 +73,8 @@ def flexibility_matrix(
     """The dense flexibility matrix T (3N x 3N, node-major [u, v, beta] per node) on the
     uniform window grid, with the node angles: ``phi, T = flexibility_matrix(tire)``.
 
-    ``U = T @ Q`` with ``Q = [F_r/R, F_t/R, M/R^2]`` per node (SPEC §3)."""
+    ``U = T @ Q`` with ``Q = [F_r/R, F_t/R, M/R^2]`` per node (SPEC §3), at the spin
+    ``omega`` (rad/s)."""
     return _tirering.flexibility_matrix(
         units.tire(tire),
         _check_omega(omega, tire),
@@ -92,7 +93,8 @@ def modal_block(
     n_min: int = 0,
     n_max: int = CONTACT_DEFAULTS["n_max"],
 ) -> np.ndarray:
-    """The 3x3 block T(delta) of the flexibility kernel by the direct modal sum."""
+    """The 3x3 block T(delta) of the flexibility kernel by the direct modal sum, at the
+    angle ``delta`` (rad) between load and response and the spin ``omega`` (rad/s)."""
     return _tirering.modal_block(
         units.tire(tire),
         _check_omega(omega, tire),

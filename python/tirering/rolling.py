@@ -68,7 +68,7 @@ class Case:
     def check(self, tire: Tire, load: float) -> None:
         """Refuse a run-out (tread or rim) whose largest change of the radius (its mean,
         a uniform radius change, plus its deviation from the mean) is not below both the
-        tread thickness h0 and the static deflection at ``load`` (SPEC §8)."""
+        tread thickness h0 and the static deflection at ``load`` (N; SPEC §8)."""
         for name, runout in (("runout", self.runout), ("rim_runout", self.rim_runout)):
             if runout is None or not runout.cos:
                 continue
@@ -464,8 +464,9 @@ def simulate(
     forces, no harmonic). ``dt`` (s) defaults to min(1e-4, 1/360 rev, a tenth of the
     highest coupled belt period) and is rounded down to whole steps per revolution; a
     larger ``dt`` than that bound is a ParameterError. The analysed window is the last
-    ``revolutions`` revolutions, each of whose harmonics 1..10 agrees to ``steady_tol`` with
-    the revolution before it (3 revolutions at least). ``start="periodic"`` (default)
+    ``revolutions`` revolutions, each of whose harmonics 1..10 agrees to ``steady_tol`` (a
+    fraction of the largest harmonic) with the revolution before it (3 revolutions at
+    least). ``start="periodic"`` (default)
     starts the belt on the periodic motion the fast solver predicts and corrects that
     start by shooting (a Newton step on the periodic orbit at a revolution boundary,
     counted in ``shooting_jumps``) while the transient it removes is significant;
@@ -673,8 +674,8 @@ def static_state(
     ``loaded_radius`` and ``deflection`` R + h0 - R_l (m), ``effective_radius`` (m),
     ``omega`` (rad/s), the static belt state ``q0`` = [x_b, z_b, theta_b], the contact
     force and Jacobian, the tangent vertical stiffness at the fixed spindle (N/m) and
-    the coupled belt frequencies (Hz); on the flat road or the drum / direction /
-    machine given (``load`` defaults to the machine's, else 4000 N)."""
+    the coupled belt frequencies (Hz); on the flat road or the drum (``drum_radius``, m)
+    / direction / machine given (``load`` defaults to the machine's, else 4000 N)."""
     mach, load = resolve(drum_radius, direction, machine, load, NOMINAL_LOAD)
     speed = units.speed_kmh(speed_kmh, allow_zero=True)
     d = _tirering.rolling_setup(

@@ -33,7 +33,7 @@ def speed_kmh(
     value: Any, *, name: str = "speed_kmh", allow_zero: bool = False, maximum: float | None = None
 ) -> float:
     """``value`` as a speed in km/h: finite, > 0 (>= 0 with ``allow_zero``) and at
-    most :data:`SPEED_KMH_MAX` (or ``maximum``); otherwise a ParameterError."""
+    most :data:`SPEED_KMH_MAX` (or ``maximum``, km/h); otherwise a ParameterError."""
     top = SPEED_KMH_MAX if maximum is None else maximum
     low = ">= 0" if allow_zero else "> 0"
     return require_real(
@@ -66,7 +66,7 @@ def angle(name: str, value: Any = None, degrees: Any = None) -> float:
 
 
 def length_hint(value: float) -> str:
-    """The hint for a length in m that looks like one in mm."""
+    """The hint for a length ``value`` (m) that looks like one in mm."""
     return f"{value:g} looks like mm: give metres, {value:g}e-3"
 
 

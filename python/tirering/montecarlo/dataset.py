@@ -75,6 +75,7 @@ def speed_dir(speed_kmh: float) -> str:
 
 
 def part_name(chunk: int) -> str:
+    """The file name of chunk ``chunk``'s part (in each speed's folder)."""
     return f"chunk-{chunk:06d}.parquet"
 
 
@@ -102,17 +103,22 @@ class RunInfo:
 
     @property
     def n_chunks(self) -> int:
+        """Number of chunks of the run."""
         return -(-self.n // self.chunk_size)
 
     def chunk_rows(self, chunk: int) -> int:
+        """Samples in chunk ``chunk`` (the last may be short)."""
         return min(self.chunk_size, self.n - chunk * self.chunk_size)
 
     def to_json(self) -> str:
+        """The run's identity as the JSON of ``_tirering_study.json``."""
         d = {"format": FORMAT, **self.__dict__, "limits": dict(self.limits)}
         return json.dumps(d, indent=1)
 
     @classmethod
     def from_json(cls, text: str, where: str) -> RunInfo:
+        """The run's identity from the JSON ``text`` read at ``where``; a file that is not
+        one is a ParameterError naming ``where``."""
         try:
             d = json.loads(text)
             if d.pop("format") != FORMAT:
@@ -297,10 +303,12 @@ class StudyResult:
 
     @property
     def n(self) -> int:
+        """Number of samples of the run."""
         return self.info.n
 
     @property
     def speeds_kmh(self) -> tuple[float, ...]:
+        """The study's speeds (km/h)."""
         return self.info.speeds_kmh
 
     def dataset(self) -> pads.Dataset:
@@ -393,8 +401,9 @@ SUMMARY_QUANTILES = (0.5, 0.9, 0.99, 0.999)
 
 def summarize(result: StudyResult, relative_error: float = 1e-3) -> pd.DataFrame:
     """Per speed and output of a dataset: ``n_ok``, ``n_failed``, percentiles ``p50``
-    .. ``p99.9`` (sketch) and, where the study sets a limit, the exact ``exceed_count``
-    and ``exceed_probability``. One scan per speed."""
+    .. ``p99.9`` (sketch, within ``relative_error``, a fraction of the value) and, where
+    the study sets a limit, the exact ``exceed_count`` and ``exceed_probability``. One
+    scan per speed."""
     outputs = list(result.info.outputs)
     rows = []
     for v in result.speeds_kmh:

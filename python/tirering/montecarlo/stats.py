@@ -87,7 +87,8 @@ def percentiles(
 ) -> pd.DataFrame:
     """Percentiles of each output per speed (failed samples excluded): columns
     ``speed_kmh``, ``quantile`` and one per output. Exact for a DataFrame; from a
-    dataset, the sketch's answer (see the module docstring for its error)."""
+    dataset, the sketch's answer within ``relative_error`` (a fraction of the value; see
+    the module docstring)."""
     src = _source(source)
     _check(src, outputs, "outputs")
     qs = [float(v) for v in q]

@@ -345,6 +345,8 @@ class Study:
         return cols
 
     def fingerprint(self, seed: int, n: int, chunk_size: int) -> str:
+        """A hash of everything that decides the rows of a run (the study, the tire, the
+        machine, ``seed``, ``n`` and ``chunk_size``): a dataset resumes only the same run."""
         blob = json.dumps(
             [
                 self.core(),
