@@ -24,11 +24,14 @@ FIGURES = (
 TABLES = ("summary.csv", "speed_sweep.csv", "load_deflection.csv", "natural_frequencies.csv")
 
 
-def test_reproduce_writes_figures_and_summary(tmp_path, tire):
+def test_reproduce_writes_figures_and_summary(tmp_path, tire, capsys):
     out = tmp_path / "results"
     assert main(["reproduce", "--out", str(out), "--quiet", "--speeds", "80,120"]) == 0
     for name in FIGURES + TABLES:
         assert (out / name).stat().st_size > 0, name
+    said = capsys.readouterr().out.splitlines()[-1]
+    assert str(out.resolve()) in said
+    assert all(p.name in said for p in out.iterdir())  # every file written is named
     summary = pd.read_csv(out / "summary.csv").set_index("quantity")
     assert summary.loc["f_0", "value"] == pytest.approx(31.09, abs=0.006)
     assert summary.loc["deflection_4kN", "value"] == pytest.approx(

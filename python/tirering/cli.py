@@ -371,10 +371,11 @@ def reproduce(args: argparse.Namespace) -> None:
                 f" {first.speed_kmh:g} km/h: {first.error}); nothing written"
             )
         out.mkdir(exist_ok=True)
-        for f in Path(tmp).iterdir():
-            shutil.move(str(f), out / f.name)
+        names = sorted(f.name for f in Path(tmp).iterdir())
+        for name in names:
+            shutil.move(str(Path(tmp) / name), out / name)
     _print_table(df)
-    print(f"wrote figures and tables to {out.resolve()}")
+    print(f"wrote figures and tables to {out.resolve()}: {', '.join(names)}")
 
 
 def _frequencies_options(p: argparse.ArgumentParser) -> None:
