@@ -9,7 +9,8 @@ marked on the line above it by an HTML comment that names its reduction::
     <!-- docs-test: replace "n=10**6" "n=2_000" -->
 
 and runs with each OLD replaced by NEW (OLD must occur in the block). Text blocks
-(output, diagrams, formulas) have no language or ``text``.
+(output, diagrams, formulas) have no language or ``text``; data blocks are ``toml``,
+``csv`` or ``json`` (file contents shown, not run).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 PYTHON = ("python", "py")
 SHELL = ("bash", "sh", "shell", "console")
+TEXT = ("", "text", "toml", "csv", "json")
 DIRECTIVE = re.compile(r"<!--\s*docs-test:(?P<body>.*?)-->", re.S)
 REPLACE = re.compile(r'replace\s+"(?P<old>(?:[^"\\]|\\.)*)"\s+"(?P<new>(?:[^"\\]|\\.)*)"')
 
@@ -122,17 +124,17 @@ def test_block_runs(block: Block, workdir: Path) -> None:
 
 
 def test_every_block_is_code_or_text():
-    """A block is python, a shell block, or text (no language / ``text``): a typo in a
-    language name would otherwise silently exempt a block."""
+    """A block is python, a shell block, text or data: a typo in a language name (or
+    code in a language this test cannot run) would otherwise silently exempt a block."""
     for b in ALL:
-        assert b.language in PYTHON + SHELL + ("", "text"), f"{b.id}: language {b.language!r}"
+        assert b.language in PYTHON + SHELL + TEXT, f"{b.id}: language {b.language!r}"
 
 
 def test_unlabelled_blocks_hold_no_commands():
     """A text block holds no ``tirering`` command or Python import: those are labelled
     and run."""
     for b in ALL:
-        if b.language in ("", "text"):
+        if b.language in TEXT:
             for line in b.code.splitlines():
                 assert not line.startswith(("tirering ", "import ", "from tirering")), (
                     f"{b.id}: unlabelled code: {line}"
