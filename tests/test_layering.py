@@ -131,3 +131,19 @@ def test_the_cycle_finder_finds_a_cycle():
 def test_no_import_cycle():
     found = cycles(import_graph())
     assert not found, "import cycles among: " + "; ".join(", ".join(c) for c in found)
+
+
+def test_plot_draws_what_it_is_given():
+    """tirering.plot runs no solve: it imports no solver module, only the contact
+    result type (the callers solve, e.g. benches/fit_examples.py for fit_curves)."""
+    solvers = {"tirering.rolling", "tirering._tirering", "tirering.fit", "tirering._fit"}
+    solvers |= {"tirering.identify", "tirering.modal", "tirering.montecarlo"}
+    assert not import_graph()["tirering.plot"] & solvers
+    tree = ast.parse((PACKAGE / "plot.py").read_text(encoding="utf-8"))
+    names = {
+        alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom) and node.module == "contact"
+        for alias in node.names
+    }
+    assert names == {"ContactResult"}
