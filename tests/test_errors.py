@@ -161,7 +161,7 @@ def test_contact_reaching_window_edge(tire):
         ({"window": -0.1}, "window"),
         ({"omega": -1.0}, "omega"),
         ({"omega": math.inf}, "omega"),
-        ({"speed_kmh": 0.0}, "speed"),
+        ({"speed_kmh": -1.0}, "speed"),  # 0 km/h is at rest, as omitted (test_cli.py)
         ({"effective_radius": -0.3}, "effective_radius"),
         ({"tol": 0.0}, "tol"),
         ({"max_iterations": 0}, "max_iterations"),

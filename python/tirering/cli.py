@@ -1126,8 +1126,8 @@ def _target_line(e: ParameterError, path: Path) -> Exception:
     allowed = str(getattr(e, "allowed", "")).split(" (row ")[0]
     value = getattr(e, "value", "?")
     return CliError(
-        f"TARGETS: {path} line {filled[row + 1]}, column {column}: {value!r} is invalid:"
-        f" allowed {allowed}"
+        f"TARGETS: {path} line {filled[row + 1]}, column {column} ({e.parameter}):"  # type: ignore[attr-defined]
+        f" {value!r} is invalid: allowed {allowed}"
     )
 
 
