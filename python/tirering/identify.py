@@ -1566,7 +1566,8 @@ def identify(
     ``runout``, ``rim_runout``, ``stiffness_variation``; with more than one mounting angle
     in the data the run-out is split into tread (``runout``) and ``rim_runout``,
     otherwise ``runout`` is the assembly run-out. ``counterbalance``: the unknown
-    unbalance has a rim counterweight (SPEC §5). ``model_error``: the fast solver's
+    unbalance has a rim counterweight (SPEC §5). ``drum_radius`` (m): the machine's
+    road wheel (None: the flat road). ``model_error``: the fast solver's
     error against time stepping, a fraction of the largest force harmonic at the speed
     (docs/identify.md), in every harmonic's covariance. Rank deficiency is reported
     (``identifiable``, ``confounded``), never raised.
