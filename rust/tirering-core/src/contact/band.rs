@@ -18,12 +18,12 @@
 //! next correction is estimated (from the measured contraction) to be far below the
 //! tolerance: the iterate after the correction is the solution to within that
 //! estimate, and its contact force is the resultant of its nodal forces
-//! ([`BandSolver::resultant`]), so one force evaluation per step suffices.
+//! (`BandSolver::resultant`), so one force evaluation per step suffices.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::newton::{ActiveSetGuard, ContactProblem, ContactState};
-use super::tread::Road;
+use super::tread::{Road, generalised_resultant};
 use crate::error::{Error, Result};
 use crate::linalg::{Lu, MatF32};
 
@@ -343,10 +343,9 @@ impl BandSolver {
     /// Contact force on the belt `[F_x, F_z, M_y]` (model axes) of the nodal forces
     /// of the iterate on the active set: those of the last evaluation (`Q(U) = q - r`)
     /// when `evaluated`, else the iterate's own `q`. The force of node j is
-    /// `F_x = R (q_u sin phi + q_v cos phi)`, `F_z = R (q_v sin phi - q_u cos phi)`
-    /// (the tread force `F_n`, `F_t` at eta = phi + beta, resolved at phi), with the
-    /// moment `p_x F_z - p_z F_x + R^2 q_beta` about the ring centre: the same
-    /// resultant as [`super::tread::node_resultant_at`] of the node's forces.
+    /// [`generalised_resultant`] (the tread force `F_n`, `F_t` at eta = phi + beta,
+    /// resolved at phi): the same resultant as [`super::tread::node_resultant_at`] of
+    /// the node's forces.
     fn resultant(&self, radius: f64, evaluated: bool) -> Vector3<f64> {
         let mut force = Vector3::zeros();
         for (i, &(sp, cp)) in self.sin_cos_phi.iter().enumerate() {
@@ -357,12 +356,8 @@ impl BandSolver {
             if evaluated {
                 q -= self.r.fixed_rows::<3>(3 * i);
             }
-            let u = self.u.fixed_rows::<3>(3 * i);
-            let fx = radius * (q[0] * sp + q[1] * cp);
-            let fz = radius * (q[1] * sp - q[0] * cp);
-            let px = (radius + u[0]) * sp + u[1] * cp;
-            let pz = -(radius + u[0]) * cp + u[1] * sp;
-            force += Vector3::new(fx, fz, px * fz - pz * fx + q[2] * radius * radius);
+            let u = self.u.fixed_rows::<3>(3 * i).into_owned();
+            force += generalised_resultant((sp, cp), radius, &u, &q);
         }
         force
     }

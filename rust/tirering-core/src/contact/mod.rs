@@ -8,20 +8,26 @@
 //! rolling model). The ring displacements `U` and the nodal generalised forces `Q(U)`
 //! satisfy `U = T Q(U)`.
 //!
-//! Rooms:
-//! - [`tread`]: the tread law — where a stuck tip sits on the road or drum
-//!   ([`Road::tip`]), its kinematics, node forces and their Jacobian, the resultant on
-//!   the ring; the [`Tread`], [`Road`] and [`TipShift`] types.
-//! - [`newton`]: the standalone re-linearised Newton / active-set solve of one
-//!   contact problem ([`ContactProblem::solve`]), and the active-set update with its
-//!   cycle guard that every contact iteration shares ([`ActiveSetGuard`]: Newton, the
-//!   bordered solve, the band solver).
+//! Rooms, each using only those listed before it:
+//! - [`tread`]: the tread law, written once — where a stuck tip sits on the road or
+//!   drum ([`Road::tip`]), its kinematics, the node forces, their derivatives with
+//!   respect to the ring displacements ([`node_forces`]) and to every local input
+//!   ([`node_linearisation`]), and the force of a node on the ring
+//!   ([`node_resultant`]); the [`Tread`], [`Road`] and [`TipShift`] types.
+//! - [`newton`]: the contact problem on a grid ([`ContactProblem`]: gaps, active set,
+//!   edges, the resultant over the active nodes), its standalone re-linearised Newton /
+//!   active-set solve ([`ContactProblem::solve`]), and the active-set update with its
+//!   cycle guard that every contact iteration shares ([`ActiveSetGuard`]).
+//! - [`prepared`]: grid, kernel and tread owned together for one spin speed
+//!   ([`Prepared`]).
 //! - [`band`]: the chord-Newton band solver of the time loop ([`BandSolver`]).
 //! - [`bordered`]: Newton with the road distance, R_e and the belt slip as extra
-//!   unknowns (load control, the R_e rule and the belt on its springs in one system),
-//!   and the implicit sensitivities of a converged contact.
-//! - [`driver`]: the loops around a solve — load control, the R_e rule, the speed
-//!   fixed point — and the assembled [`ContactSolution`].
+//!   unknowns, and the implicit sensitivities of a converged contact.
+//! - [`solution`]: the assembled [`ContactSolution`].
+//! - [`driver`]: every entry into the contact — load control, the R_e rule, the belt on
+//!   its springs and the one speed fixed point, by the bordered solve with the nested
+//!   drivers as fallback: [`solve_contact`], [`solve_prepared`],
+//!   [`solve_coupled_static`].
 //!
 //! All forces here are in the model axes (x toward +phi at the contact, i.e.
 //! rearward; z up); [`ContactSolution`] converts its resultants to ISO 8855.
@@ -30,19 +36,26 @@ pub mod band;
 pub mod bordered;
 pub mod driver;
 pub mod newton;
+pub mod prepared;
+pub mod solution;
 pub mod tread;
 
 pub use band::BandSolver;
+pub use bordered::Sensitivities;
 pub use driver::{
-    ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_contact_nested,
+    Control, CoupledContact, RollingRadius, Speed, solve_contact, solve_coupled_static,
     solve_prepared,
 };
+#[cfg(feature = "test-oracles")]
+pub use driver::{solve_contact_nested, solve_coupled_static_nested};
 pub use newton::{
     ActiveSetGuard, ActiveSetUpdate, ContactProblem, ContactState, SolveFailure, SolveReport,
 };
+pub use prepared::Prepared;
+pub use solution::ContactSolution;
 pub use tread::{
-    NodeForces, Road, TipShift, Tread, TreadSpring, node_forces, node_resultant, node_resultant_at,
-    tread_kinematics,
+    NodeForces, NodeLinearisation, Road, TipShift, Tread, TreadSpring, node_forces,
+    node_linearisation, node_resultant, node_resultant_at, tread_kinematics,
 };
 
 use crate::error::{Error, Result};
@@ -94,7 +107,8 @@ impl Default for ContactOptions {
 }
 
 impl ContactOptions {
-    /// Validate the options that are not checked by [`Grid`] or [`Kernel`].
+    /// Validate the options that are not checked by [`Grid`](crate::flexibility::Grid) or
+    /// [`Kernel`](crate::flexibility::Kernel).
     pub fn validate(&self) -> Result<()> {
         if !(self.tol.is_finite() && self.tol > 0.0) {
             return Err(Error::invalid("tol", self.tol, "finite and > 0"));

@@ -7,7 +7,10 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::Method;
-use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces_at, tread_kinematics};
+use super::tread::{
+    NodeForces, NodeLinearisation, Road, Tread, TreadSpring, node_forces_at, node_linearisation,
+    node_resultant, tread_kinematics,
+};
 use crate::flexibility::{Grid, Kernel};
 use crate::machine::{Direction, Machine};
 
@@ -228,14 +231,45 @@ impl<'a> ContactProblem<'a> {
             depth,
             self.radius,
             u,
-            &TreadSpring {
-                k_n: self.tread.k_n[j],
-                k_t: self.tread.k_t[j],
-                h_local: self.tread.h_local[j],
-                moment: self.tread.moment,
-            },
+            &self.spring(j),
             jacobian,
         )
+    }
+
+    /// The tread spring of node j.
+    pub fn spring(&self, j: usize) -> TreadSpring {
+        TreadSpring {
+            k_n: self.tread.k_n[j],
+            k_t: self.tread.k_t[j],
+            h_local: self.tread.h_local[j],
+            moment: self.tread.moment,
+        }
+    }
+
+    /// The linearisation of node j for the iterate `u` ([`node_linearisation`]).
+    pub fn linearisation(&self, road: &Road, j: usize, u: &Vector3<f64>) -> NodeLinearisation {
+        let phi = self.grid.phi(j);
+        let (x_tip, depth) = road.tip(phi);
+        node_linearisation(
+            phi,
+            phi.sin_cos(),
+            x_tip,
+            depth,
+            self.radius,
+            u,
+            &self.spring(j),
+        )
+    }
+
+    /// The contact force on the ring `[F_x, F_z, M_y]` (model axes) of the state's
+    /// active nodes: the sum of their [`node_resultant`].
+    pub fn resultant(&self, road: &Road, state: &ContactState) -> Vector3<f64> {
+        let mut total = Vector3::zeros();
+        for j in (0..self.grid.len).filter(|&j| state.active[j]) {
+            let u = &state.u[j];
+            total += node_resultant(self.grid.phi(j), self.radius, u, &self.forces(road, j, u));
+        }
+        total
     }
 
     /// The gap `u_s - h_local` of node j for the iterate `u`: >= 0 clear of the road,

@@ -1,7 +1,7 @@
 //! The tread law (SPEC §4): a massless tread spring per node whose tip sticks to the
 //! road; its kinematics, forces, Jacobian and resultant on the ring.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::flexibility::Grid;
 use crate::params::Tire;
@@ -247,6 +247,80 @@ pub fn node_forces(
     node_forces_at(phi.sin_cos(), x_tip, depth, radius, u, spring, true)
 }
 
+/// The tread law at one node: spring forces `F_n = k_n (u_s - h_local)`,
+/// `F_t = k_t v_s`, on the ring `F_u = F_n cos beta - F_t sin beta`,
+/// `F_v = F_n sin beta + F_t cos beta` and the tread moment `M = u_s F_t - v_s F_n`.
+#[derive(Debug, Clone, Copy)]
+struct Law {
+    us: f64,
+    vs: f64,
+    f_n: f64,
+    f_t: f64,
+    k_t: f64,
+    /// (sin beta, cos beta) of the cross-section rotation.
+    sin_cos_beta: (f64, f64),
+    moment: bool,
+}
+
+/// A derivative of the law's forces on the ring: `(dF_u, dF_v, dF_t, dM)`.
+type LawDerivative = (f64, f64, f64, f64);
+
+impl Law {
+    fn new(us: f64, vs: f64, spring: &TreadSpring, sin_cos_beta: (f64, f64)) -> Law {
+        Law {
+            us,
+            vs,
+            f_n: spring.k_n * (us - spring.h_local),
+            f_t: spring.k_t * vs,
+            k_t: spring.k_t,
+            sin_cos_beta,
+            moment: spring.moment,
+        }
+    }
+
+    /// `(F_u, F_v, M)`.
+    fn forces(&self) -> (f64, f64, f64) {
+        let (sb, cb) = self.sin_cos_beta;
+        let f_u = self.f_n * cb - self.f_t * sb;
+        let f_v = self.f_n * sb + self.f_t * cb;
+        let m = if self.moment {
+            self.us * self.f_t - self.vs * self.f_n
+        } else {
+            0.0
+        };
+        (f_u, f_v, m)
+    }
+
+    /// The derivative of `(F_u, F_v, F_t, M)` along an input that moves u_s by `dus`,
+    /// v_s by `dvs` and F_n by `dfn`; `rotation` when the input is the cross-section
+    /// rotation beta, which also turns the spring forces on the ring.
+    #[inline]
+    fn derivative(&self, dus: f64, dvs: f64, dfn: f64, rotation: bool) -> LawDerivative {
+        let (sb, cb) = self.sin_cos_beta;
+        let (f_n, f_t) = (self.f_n, self.f_t);
+        let dft = self.k_t * dvs;
+        let mut dfu = dfn * cb - dft * sb;
+        let mut dfv = dfn * sb + dft * cb;
+        if rotation {
+            dfu += -f_n * sb - f_t * cb;
+            dfv += f_n * cb - f_t * sb;
+        }
+        let dm = if self.moment {
+            dus * f_t + self.us * dft - dvs * f_n - self.vs * dfn
+        } else {
+            0.0
+        };
+        (dfu, dfv, dft, dm)
+    }
+}
+
+/// `d(u_s)/d(u, v, beta)` and `d(v_s)/d(u, v, beta)`: `du_s/dbeta = v_s`,
+/// `dv_s/dbeta = -u_s`.
+#[inline]
+fn ring_slopes((sb, cb): (f64, f64), us: f64, vs: f64) -> ([f64; 3], [f64; 3]) {
+    ([-cb, -sb, vs], [sb, -cb, -us])
+}
+
 /// [`node_forces`] with `(sin phi, cos phi)` of the node given (precomputed per node:
 /// the grid is fixed); without `jacobian` the returned `jac` is zero (not computed:
 /// the time loop needs it only when it refreshes its chord matrix).
@@ -260,36 +334,13 @@ pub fn node_forces_at(
     spring: &TreadSpring,
     jacobian: bool,
 ) -> NodeForces {
-    let (us, vs, sin_cos_eta, (sb, cb)) = kinematics_at(sin_cos_phi, x_tip, depth, radius, u);
-    let TreadSpring {
-        k_n,
-        k_t,
-        h_local,
-        moment,
-    } = *spring;
-    let f_n = k_n * (us - h_local);
-    let f_t = k_t * vs;
-    let f_u = f_n * cb - f_t * sb;
-    let f_v = f_n * sb + f_t * cb;
-    let m = if moment { us * f_t - vs * f_n } else { 0.0 };
-    // d(u_s)/d(u, v, beta) and d(v_s)/d(u, v, beta); note du_s/dbeta = v_s, dv_s/dbeta = -u_s.
-    let dus = [-cb, -sb, vs];
-    let dvs = [sb, -cb, -us];
+    let (us, vs, sin_cos_eta, sin_cos_beta) = kinematics_at(sin_cos_phi, x_tip, depth, radius, u);
+    let law = Law::new(us, vs, spring, sin_cos_beta);
+    let (f_u, f_v, m) = law.forces();
+    let (dus, dvs) = ring_slopes(sin_cos_beta, us, vs);
     let mut jac = Matrix3::zeros();
     for c in (0..3).filter(|_| jacobian) {
-        let dfn = k_n * dus[c];
-        let dft = k_t * dvs[c];
-        let mut dfu = dfn * cb - dft * sb;
-        let mut dfv = dfn * sb + dft * cb;
-        if c == 2 {
-            dfu += -f_n * sb - f_t * cb;
-            dfv += f_n * cb - f_t * sb;
-        }
-        let dm = if moment {
-            dus[c] * f_t + us * dft - dvs[c] * f_n - vs * dfn
-        } else {
-            0.0
-        };
+        let (dfu, dfv, _, dm) = law.derivative(dus[c], dvs[c], spring.k_n * dus[c], c == 2);
         jac[(0, c)] = dfu / radius;
         jac[(1, c)] = dfv / radius;
         jac[(2, c)] = dm / (radius * radius);
@@ -297,12 +348,129 @@ pub fn node_forces_at(
     NodeForces {
         u_s: us,
         v_s: vs,
-        f_n,
-        f_t,
+        f_n: law.f_n,
+        f_t: law.f_t,
         q: Vector3::new(f_u / radius, f_v / radius, m / (radius * radius)),
         jac,
         sin_cos_eta,
     }
+}
+
+/// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`d` the depth of
+/// the stuck tip below the ring centre, `e` the relative change of the node's normal
+/// tread stiffness).
+pub const N_INPUTS: usize = 7;
+/// Index of the depth `d` among the [`N_INPUTS`].
+pub const IN_D: usize = 3;
+/// Index of the tip position `x_tip`.
+pub const IN_X: usize = 4;
+/// Index of the local tread thickness `h_local`.
+pub const IN_H: usize = 5;
+/// Index of the relative normal tread stiffness `e`.
+pub const IN_E: usize = 6;
+
+/// One node's forces and their derivatives with respect to its local inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct NodeLinearisation {
+    /// Forces (the same as [`node_forces`]).
+    pub forces: NodeForces,
+    /// Force of the node on the ring, model axes `[F_x, F_z, M_y]` (as
+    /// [`node_resultant_at`]).
+    pub resultant: Vector3<f64>,
+    /// d(generalised force Q)/d(inputs).
+    pub d_q: SMatrix<f64, 3, N_INPUTS>,
+    /// d(resultant)/d(inputs).
+    pub d_resultant: SMatrix<f64, 3, N_INPUTS>,
+    /// d(u_s - h_local)/d(inputs).
+    pub d_gap: [f64; N_INPUTS],
+    /// d(v_s)/d(inputs).
+    pub d_vs: [f64; N_INPUTS],
+}
+
+/// Forces of a node and their analytic derivatives with respect to its
+/// [`N_INPUTS`] local inputs (the tread law of [`node_forces`], differentiated).
+#[allow(clippy::too_many_arguments)]
+pub fn node_linearisation(
+    phi: f64,
+    sin_cos_phi: (f64, f64),
+    x_tip: f64,
+    distance: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+    spring: &TreadSpring,
+) -> NodeLinearisation {
+    let f = node_forces(phi, x_tip, distance, radius, u, spring);
+    let (se, ce) = f.sin_cos_eta;
+    let sin_cos_beta = u[2].sin_cos();
+    let law = Law::new(f.u_s, f.v_s, spring, sin_cos_beta);
+    let (us, vs, f_n, f_t) = (f.u_s, f.v_s, f.f_n, f.f_t);
+    let k_n = spring.k_n;
+    let (ring_us, ring_vs) = ring_slopes(sin_cos_beta, us, vs);
+    let dus = [ring_us[0], ring_us[1], ring_us[2], ce, se, 0.0, 0.0];
+    let dvs = [ring_vs[0], ring_vs[1], ring_vs[2], -se, ce, 0.0, 0.0];
+    let (fx, fz) = tread_force(f_n, f_t, f.sin_cos_eta);
+    let (px, pz) = belt_point(sin_cos_phi, radius, u);
+    let (sp, cp) = sin_cos_phi;
+    let dpx = [sp, cp];
+    let dpz = [-cp, sp];
+    let mut d_q = SMatrix::<f64, 3, N_INPUTS>::zeros();
+    let mut d_res = SMatrix::<f64, 3, N_INPUTS>::zeros();
+    for c in 0..N_INPUTS {
+        let dfn = match c {
+            IN_H => -k_n,
+            IN_E => f_n,
+            _ => k_n * dus[c],
+        };
+        let rot = c == 2;
+        let (dfu, dfv, dft, dm) = law.derivative(dus[c], dvs[c], dfn, rot);
+        let mut dfx = dfn * se + dft * ce;
+        let mut dfz = -dfn * ce + dft * se;
+        if rot {
+            dfx += f_n * ce - f_t * se;
+            dfz += f_n * se + f_t * ce;
+        }
+        let (dpxc, dpzc) = if c < 2 { (dpx[c], dpz[c]) } else { (0.0, 0.0) };
+        d_q[(0, c)] = dfu / radius;
+        d_q[(1, c)] = dfv / radius;
+        d_q[(2, c)] = dm / (radius * radius);
+        d_res[(0, c)] = dfx;
+        d_res[(1, c)] = dfz;
+        d_res[(2, c)] = dpxc * fz + px * dfz - dpzc * fx - pz * dfx + dm;
+    }
+    let mut d_gap = dus;
+    d_gap[IN_H] = -1.0;
+    NodeLinearisation {
+        forces: f,
+        resultant: about_centre((px, pz), fx, fz, f.q[2], radius),
+        d_q,
+        d_resultant: d_res,
+        d_gap,
+        d_vs: dvs,
+    }
+}
+
+/// The tread force `(F_x, F_z)` in model axes of the spring forces `F_n`, `F_t` along
+/// the belt normal and tangent at eta: `F_x = F_n sin eta + F_t cos eta`,
+/// `F_z = -F_n cos eta + F_t sin eta`.
+#[inline]
+fn tread_force(f_n: f64, f_t: f64, (se, ce): (f64, f64)) -> (f64, f64) {
+    (f_n * se + f_t * ce, -f_n * ce + f_t * se)
+}
+
+/// The belt point `(p_x, p_z)` of the node at phi relative to the ring centre.
+#[inline]
+fn belt_point((sp, cp): (f64, f64), radius: f64, u: &Vector3<f64>) -> (f64, f64) {
+    (
+        (radius + u[0]) * sp + u[1] * cp,
+        -(radius + u[0]) * cp + u[1] * sp,
+    )
+}
+
+/// `[F_x, F_z, M_y]` of the force `(F_x, F_z)` at the belt point `(p_x, p_z)` with
+/// the tread moment's generalised force `q_beta = M / R^2`: `tau = p_x F_z - p_z F_x + M`.
+#[inline]
+fn about_centre((px, pz): (f64, f64), fx: f64, fz: f64, q_beta: f64, radius: f64) -> Vector3<f64> {
+    Vector3::new(fx, fz, px * fz - pz * fx + q_beta * radius * radius)
 }
 
 /// Force of one active node on the ring, model axes: `[F_x, F_z, M_y]` with
@@ -322,13 +490,24 @@ pub fn node_resultant_at(
     u: &Vector3<f64>,
     f: &NodeForces,
 ) -> Vector3<f64> {
-    let (se, ce) = f.sin_cos_eta;
-    let fz = -f.f_n * ce + f.f_t * se;
-    let fx = f.f_n * se + f.f_t * ce;
+    let (fx, fz) = tread_force(f.f_n, f.f_t, f.sin_cos_eta);
+    about_centre(belt_point(sin_cos_phi, radius, u), fx, fz, f.q[2], radius)
+}
+
+/// [`node_resultant_at`] of a node's generalised force `q = [F_u/R, F_v/R, M/R^2]`
+/// (the unknowns of the band solver): the force on the ring resolved at phi,
+/// `F_x = R (q_u sin phi + q_v cos phi)`, `F_z = R (q_v sin phi - q_u cos phi)`.
+#[inline]
+pub fn generalised_resultant(
+    sin_cos_phi: (f64, f64),
+    radius: f64,
+    u: &Vector3<f64>,
+    q: &Vector3<f64>,
+) -> Vector3<f64> {
     let (sp, cp) = sin_cos_phi;
-    let px = (radius + u[0]) * sp + u[1] * cp;
-    let pz = -(radius + u[0]) * cp + u[1] * sp;
-    Vector3::new(fx, fz, px * fz - pz * fx + f.q[2] * radius * radius)
+    let fx = radius * (q[0] * sp + q[1] * cp);
+    let fz = radius * (q[1] * sp - q[0] * cp);
+    about_centre(belt_point(sin_cos_phi, radius, u), fx, fz, q[2], radius)
 }
 
 #[cfg(test)]

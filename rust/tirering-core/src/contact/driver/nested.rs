@@ -1,180 +1,20 @@
-//! The drivers around a contact solve: the R_e rule (zero shear at the leading edge),
-//! load control (the loaded radius whose Fz matches the load) and the speed fixed
-//! point omega = V / R_e, and the assembled [`ContactSolution`].
+//! The nested drivers around single contact solves ([`ContactProblem::solve`]): a
+//! secant on R_e for the unsheared entry inside a safeguarded secant on the deflection
+//! for the load, inside the speed fixed point; for the coupled static state a secant
+//! on the belt slip around them. They are the fallback of the bordered solve (which
+//! hands over whenever it does not converge cleanly) and name every failure: lift-off,
+//! the window edge, bottoming out, a load out of reach.
 
-use super::newton::{ContactProblem, ContactState, SolveFailure};
-use super::tread::{Road, TipShift, Tread, node_resultant};
-use super::{ContactOptions, Method};
-use crate::error::{Error, Result, finite, positive};
-use crate::flexibility::{Grid, Kernel};
-use crate::machine::{Direction, Machine};
+use super::super::bordered::Free;
+use super::super::newton::{ContactProblem, ContactState, SolveFailure};
+use super::super::prepared::Prepared;
+use super::super::solution::{ContactSolution, Iterations};
+use super::super::tread::{Road, TipShift};
+use super::super::{ContactOptions, Method};
+use super::speed::{Round, Settled, Step, speed_fixed_point};
+use super::{Control, RollingRadius};
+use crate::error::{Error, Result};
 use crate::params::Tire;
-
-/// How the vertical position of the road is set.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Control {
-    /// Given loaded radius R_l (m): displacement control.
-    LoadedRadius(f64),
-    /// Given vertical load Fz (N): R_l is found so that Fz matches.
-    Load(f64),
-}
-
-/// How the effective rolling radius is set.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RollingRadius {
-    /// Solved so that the tread enters the contact unsheared (SPEC §4).
-    Solve,
-    /// Prescribed (m).
-    Given(f64),
-}
-
-/// How the spin speed is set.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Speed {
-    /// Spin speed omega (rad/s).
-    Omega(f64),
-    /// Travel speed V (m/s): omega = V / R_e as a fixed point.
-    Linear(f64),
-}
-
-/// A converged contact solution, resultants in ISO 8855 axes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ContactSolution {
-    /// Node angles (rad).
-    pub phi: Vec<f64>,
-    /// Ring radial displacement at each node (m).
-    pub u_b: Vec<f64>,
-    /// Ring tangential displacement (m).
-    pub v_b: Vec<f64>,
-    /// Cross-section rotation (rad).
-    pub beta: Vec<f64>,
-    /// Tread height along the belt normal (m).
-    pub u_s: Vec<f64>,
-    /// Tip shear offset (m).
-    pub v_s: Vec<f64>,
-    /// Normal tread force per node (N; 0 where inactive).
-    pub f_n: Vec<f64>,
-    /// Tangential tread force per node (N; 0 where inactive).
-    pub f_t: Vec<f64>,
-    /// Vertical force per node divided by ds (N/m): sum(line_load * ds) = Fz.
-    pub line_load: Vec<f64>,
-    /// Contact flag per node.
-    pub active: Vec<bool>,
-    /// Node arc length ds = R dphi (m).
-    pub ds: f64,
-    /// Vertical load, up + (N).
-    pub fz: f64,
-    /// Longitudinal force, ISO X forward (N): rolling resistance gives fx < 0.
-    pub fx: f64,
-    /// Moment about +Y, the forward-spin sense (N m), about the ring centre.
-    pub my: f64,
-    /// Spin speed used (rad/s): + in the +theta sense, so < 0 in reverse.
-    pub omega: f64,
-    /// Drum radius (m); `None` for the flat road.
-    pub drum_radius: Option<f64>,
-    /// Direction of rotation.
-    pub direction: Direction,
-    /// Loaded radius R_l (m).
-    pub loaded_radius: f64,
-    /// Effective rolling radius R_e (m).
-    pub effective_radius: f64,
-    /// Deflection R + h0 - R_l (m).
-    pub deflection: f64,
-    /// Length of the contact on the road (the arc on a drum), R_e |phi_exit - phi_entry| (m).
-    pub contact_length: f64,
-    /// Interpolated leading edge (rad; < 0 forward, > 0 in reverse).
-    pub phi_entry: f64,
-    /// Interpolated trailing edge (rad).
-    pub phi_exit: f64,
-    /// Tip shear at the leading edge (m): 0 when R_e is solved.
-    pub entry_shear: f64,
-    /// Newton iterations of the final contact solve.
-    pub iterations: usize,
-    /// Newton iterations over all solves (R_e, load and speed loops).
-    pub total_iterations: usize,
-    /// Final residual max |U - T Q(U)| (m).
-    pub residual: f64,
-}
-
-/// A prepared problem: grid, kernel and tread for one tire, speed and machine.
-#[derive(Debug, Clone)]
-pub struct Prepared {
-    /// Grid of nodes.
-    pub grid: Grid,
-    /// Flexibility kernel (built for the signed spin: omega < 0 in reverse).
-    pub kernel: Kernel,
-    /// Tread per node.
-    pub tread: Tread,
-    /// The machine (drum radius, direction).
-    pub machine: Machine,
-}
-
-impl Prepared {
-    /// Build grid, kernel (modes `n_min..=n_max`) and uniform tread for the spin speed
-    /// `omega >= 0` (rad/s) turning in the direction of `opts.machine`.
-    pub fn new(tire: &Tire, omega: f64, n_min: usize, opts: &ContactOptions) -> Result<Prepared> {
-        let (grid, tread) = Self::layout(tire, opts)?;
-        Self::with_layout(tire, omega, n_min, opts, grid, tread)
-    }
-
-    /// Validate the tire and options and lay out the grid and the uniform tread (all of
-    /// [`Prepared::new`] but the kernel).
-    pub(crate) fn layout(tire: &Tire, opts: &ContactOptions) -> Result<(Grid, Tread)> {
-        tire.validate()?;
-        opts.validate()?;
-        opts.machine.validate(tire, opts.window)?;
-        let grid = Grid::window(opts.window, opts.node_spacing, tire.r)?;
-        let tread = Tread::uniform(tire, &grid, opts.tread_moment);
-        Ok((grid, tread))
-    }
-
-    /// [`Prepared::new`] on a laid-out grid and tread: the kernel for `omega >= 0`.
-    pub(crate) fn with_layout(
-        tire: &Tire,
-        omega: f64,
-        n_min: usize,
-        opts: &ContactOptions,
-        grid: Grid,
-        tread: Tread,
-    ) -> Result<Prepared> {
-        let kernel = Kernel::build(
-            tire,
-            opts.machine.direction.sign() * omega,
-            &grid,
-            n_min,
-            opts.n_max,
-        )?;
-        Ok(Prepared {
-            grid,
-            kernel,
-            tread,
-            machine: opts.machine,
-        })
-    }
-
-    /// Rebuild the kernel for a new spin speed `omega >= 0` (same grid, machine).
-    pub fn set_speed(&mut self, tire: &Tire, omega: f64, n_min: usize, n_max: usize) -> Result<()> {
-        self.kernel = Kernel::build(
-            tire,
-            self.machine.direction.sign() * omega,
-            &self.grid,
-            n_min,
-            n_max,
-        )?;
-        Ok(())
-    }
-
-    /// The problem view.
-    pub fn problem(&self, radius: f64) -> ContactProblem<'_> {
-        ContactProblem {
-            kernel: &self.kernel,
-            grid: &self.grid,
-            tread: &self.tread,
-            radius,
-            machine: self.machine,
-        }
-    }
-}
 
 /// The solver driver: nested loops for R_e, load and speed around [`ContactProblem::solve`].
 struct Driver<'a> {
@@ -212,6 +52,26 @@ enum EvalFailure {
 }
 
 impl<'a> Driver<'a> {
+    fn new(tire: &'a Tire, opts: &'a ContactOptions, shift: TipShift) -> Driver<'a> {
+        Driver {
+            tire,
+            opts,
+            shift,
+            total_iterations: 0,
+            last_iterations: 0,
+            last_residual: 0.0,
+        }
+    }
+
+    /// The work done so far.
+    fn work(&self) -> Iterations {
+        Iterations {
+            total: self.total_iterations,
+            last: self.last_iterations,
+            residual: self.last_residual,
+        }
+    }
+
     fn contact(
         &mut self,
         problem: &ContactProblem,
@@ -280,7 +140,7 @@ impl<'a> Driver<'a> {
         state: &mut ContactState,
     ) -> Option<std::result::Result<Road, EvalFailure>> {
         let mut road = self.road(problem, distance, rolling, re_guess);
-        let free = super::bordered::Free {
+        let free = Free {
             load: None,
             rolling_radius: rolling == RollingRadius::Solve,
             belt: None,
@@ -356,164 +216,6 @@ impl<'a> Driver<'a> {
     }
 }
 
-fn fz_of(problem: &ContactProblem, road: &Road, state: &ContactState) -> f64 {
-    (0..problem.grid.len)
-        .filter(|&j| state.active[j])
-        .map(|j| {
-            let f = problem.forces(road, j, &state.u[j]);
-            let eta = problem.grid.phi(j) + state.u[j][2];
-            -f.f_n * eta.cos() + f.f_t * eta.sin()
-        })
-        .sum()
-}
-
-/// Solve the standalone ring's contact (rim fixed, modes n >= 0) with the road or drum
-/// of `opts.machine`, turning in its direction (SPEC §4, §10), for the given load or
-/// loaded radius, rolling radius rule and speed (a magnitude; the direction gives the sign).
-///
-/// Newton (the default method) solves load control and the R_e rule as one bordered
-/// system ([`super::bordered`]); should that not converge cleanly the nested drivers
-/// ([`solve_contact_nested`]) solve and name any failure.
-pub fn solve_contact(
-    tire: &Tire,
-    control: Control,
-    rolling: RollingRadius,
-    speed: Speed,
-    opts: &ContactOptions,
-) -> Result<ContactSolution> {
-    solve_contact_with(
-        tire,
-        control,
-        rolling,
-        speed,
-        opts,
-        opts.method == Method::Newton,
-    )
-}
-
-/// [`solve_contact`] by the nested drivers alone — a secant on R_e inside a safeguarded
-/// secant on the deflection inside the speed fixed point, each round a full contact
-/// solve: the fallback of the bordered solve and the reference it is tested against.
-pub fn solve_contact_nested(
-    tire: &Tire,
-    control: Control,
-    rolling: RollingRadius,
-    speed: Speed,
-    opts: &ContactOptions,
-) -> Result<ContactSolution> {
-    solve_contact_with(tire, control, rolling, speed, opts, false)
-}
-
-fn solve_contact_with(
-    tire: &Tire,
-    control: Control,
-    rolling: RollingRadius,
-    speed: Speed,
-    opts: &ContactOptions,
-    bordered: bool,
-) -> Result<ContactSolution> {
-    tire.validate()?;
-    opts.validate()?;
-    match control {
-        Control::LoadedRadius(rl) => positive("loaded_radius", rl)?,
-        Control::Load(fz) => positive("load", fz)?,
-    }
-    let free = tire.free_radius();
-    if let RollingRadius::Given(re) = rolling {
-        positive("effective_radius", re)?;
-        if re >= free {
-            return Err(Error::invalid(
-                "effective_radius",
-                re,
-                format!("0 < effective_radius < R + h0 = {free} m (the free radius)"),
-            ));
-        }
-    }
-    if let Control::LoadedRadius(rl) = control
-        && rl >= free
-    {
-        return Err(Error::LiftOff {
-            name: "loaded_radius".into(),
-            value: rl,
-            allowed: format!("< R + h0 = {free} m"),
-        });
-    }
-    let (mut omega, v_lin) = match speed {
-        Speed::Omega(w) => {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(Error::invalid("omega", w, "finite and >= 0 rad/s"));
-            }
-            (w, None)
-        }
-        Speed::Linear(v) => {
-            finite("speed", v)?;
-            positive("speed", v)?;
-            (v / tire.r, Some(v))
-        }
-    };
-    if bordered
-        && let Some(sol) =
-            super::bordered::solve_contact_bordered(tire, control, rolling, omega, v_lin, opts)?
-    {
-        return Ok(sol);
-    }
-    let mut driver = Driver {
-        tire,
-        opts,
-        shift: TipShift::ZERO,
-        total_iterations: 0,
-        last_iterations: 0,
-        last_residual: 0.0,
-    };
-    let mut prepared = Prepared::new(tire, omega, 0, opts)?;
-    let mut state = ContactState::undeformed(prepared.grid.len);
-    let mut re_guess = match control {
-        Control::LoadedRadius(rl) => rl,
-        Control::Load(_) => free,
-    };
-    let mut result;
-    let mut speed_iter = 0;
-    loop {
-        let problem = prepared.problem(tire.r);
-        result = run_control(
-            &mut driver,
-            &problem,
-            control,
-            rolling,
-            re_guess,
-            &mut state,
-        );
-        let (road, _) = result.as_ref().map_err(Clone::clone)?;
-        re_guess = road.effective_radius;
-        let Some(v) = v_lin else { break };
-        let new_omega = v / road.effective_radius;
-        speed_iter += 1;
-        if (new_omega - omega).abs() <= 1e-12 * omega {
-            break;
-        }
-        if speed_iter > 30 {
-            return Err(Error::NoConvergence {
-                what: "speed fixed point omega = V / R_e".into(),
-                iterations: speed_iter,
-                residual: (new_omega - omega).abs(),
-            });
-        }
-        omega = new_omega;
-        prepared.set_speed(tire, omega, 0, opts.n_max)?;
-    }
-    let (road, rl) = result?;
-    let problem = prepared.problem(tire.r);
-    Ok(assemble(
-        &problem,
-        &road,
-        &state,
-        prepared.kernel.omega,
-        rl,
-        tire,
-        &driver,
-    ))
-}
-
 fn run_control(
     driver: &mut Driver,
     problem: &ContactProblem,
@@ -521,11 +223,10 @@ fn run_control(
     rolling: RollingRadius,
     re_guess: f64,
     state: &mut ContactState,
-) -> Result<(Road, f64)> {
+) -> Result<Road> {
     match control {
         Control::LoadedRadius(rl) => driver
             .at_radius(problem, rl, rolling, re_guess, state)
-            .map(|road| (road, rl))
             .map_err(|e| name_failure(e, "loaded_radius", rl, driver.tire.free_radius())),
         Control::Load(load) => load_control(driver, problem, load, rolling, state),
     }
@@ -544,29 +245,22 @@ pub fn solve_prepared(
     opts: &ContactOptions,
     state: &mut ContactState,
 ) -> Result<ContactSolution> {
-    let mut driver = Driver {
-        tire,
-        opts,
-        shift,
-        total_iterations: 0,
-        last_iterations: 0,
-        last_residual: 0.0,
-    };
+    let mut driver = Driver::new(tire, opts, shift);
     let problem = prepared.problem(tire.r);
     let re_guess = match (rolling, control) {
         (RollingRadius::Given(re), _) => re,
         (RollingRadius::Solve, Control::LoadedRadius(rl)) => rl,
         (RollingRadius::Solve, Control::Load(_)) => tire.free_radius(),
     };
-    let (road, rl) = run_control(&mut driver, &problem, control, rolling, re_guess, state)?;
-    Ok(assemble(
+    let road = run_control(&mut driver, &problem, control, rolling, re_guess, state)?;
+    let omega = prepared.kernel.omega;
+    Ok(ContactSolution::of(
         &problem,
         &road,
         state,
-        prepared.kernel.omega,
-        rl,
+        omega,
         tire,
-        &driver,
+        driver.work(),
     ))
 }
 
@@ -632,7 +326,7 @@ fn load_control(
     load: f64,
     rolling: RollingRadius,
     state: &mut ContactState,
-) -> Result<(Road, f64)> {
+) -> Result<Road> {
     let tire = driver.tire;
     let free = tire.free_radius();
     // First guess from the point-load stiffness of the ring, R / T_uu(0); the tread
@@ -646,7 +340,7 @@ fn load_control(
     // holds (and keeps the road below the ring centre, where the kinematics hold).
     let max_delta = 0.5 * free;
     let mut delta = (load / k_point).min(max_delta);
-    let mut best: Option<(Road, f64, ContactState, f64)> = None;
+    let mut best: Option<f64> = None; // the Fz nearest the load
     let mut re_guess = free - delta;
     let mut last_fail: Option<EvalFailure> = None;
     const MAX_EVALS: usize = 100;
@@ -679,15 +373,15 @@ fn load_control(
         }
         match evaluated {
             Ok(road) => {
-                let fz = fz_of(problem, &road, &trial);
+                let fz = problem.resultant(&road, &trial)[1];
                 re_guess = road.effective_radius;
-                *state = trial.clone();
+                *state = trial;
                 let err = fz - load;
                 if err.abs() <= 1e-10 * load {
-                    return Ok((road, rl));
+                    return Ok(road);
                 }
-                if best.as_ref().is_none_or(|b| (b.3 - load).abs() > err.abs()) {
-                    best = Some((road, rl, trial, fz));
+                if best.is_none_or(|b| (b - load).abs() > err.abs()) {
+                    best = Some(fz);
                 }
                 if err < 0.0 {
                     if delta > lo.0 {
@@ -736,98 +430,176 @@ fn load_control(
     Err(Error::NoConvergence {
         what: "load control".into(),
         iterations: MAX_EVALS,
-        residual: best.map_or(load, |b| (b.3 - load).abs()),
+        residual: best.map_or(load, |b| (b - load).abs()),
     })
 }
 
-/// The [`ContactSolution`] of a converged state: road distance, R_e and tip shift from
-/// `road`; `total` and `last` the Newton iterations over all solves and of the last.
-pub(crate) fn solution_of(
-    problem: &ContactProblem,
-    road: &Road,
-    state: &ContactState,
-    omega: f64,
+/// [`super::solve_contact`] by the nested drivers on the undeformed ring at the spin
+/// `omega` (rad/s), with the speed fixed point when the travel speed `v_lin` is given.
+pub(super) fn solve_contact(
     tire: &Tire,
-    total: usize,
-    last: usize,
-) -> ContactSolution {
-    let opts = ContactOptions::default();
-    let driver = Driver {
-        tire,
-        opts: &opts,
-        shift: road.shift,
-        total_iterations: total,
-        last_iterations: last,
-        last_residual: problem.residual(road, state),
+    control: Control,
+    rolling: RollingRadius,
+    omega: f64,
+    v_lin: Option<f64>,
+    opts: &ContactOptions,
+) -> Result<ContactSolution> {
+    let mut driver = Driver::new(tire, opts, TipShift::ZERO);
+    let mut prepared = Prepared::new(tire, omega, 0, opts)?;
+    let mut state = ContactState::undeformed(prepared.grid.len);
+    let mut re_guess = match control {
+        Control::LoadedRadius(rl) => rl,
+        Control::Load(_) => tire.free_radius(),
     };
-    assemble(problem, road, state, omega, road.distance, tire, &driver)
+    let mut solved = None;
+    let settled = speed_fixed_point(
+        &mut prepared,
+        tire,
+        v_lin,
+        0,
+        opts.n_max,
+        31,
+        Step::Plain,
+        |prepared| {
+            let problem = prepared.problem(tire.r);
+            let road = run_control(
+                &mut driver,
+                &problem,
+                control,
+                rolling,
+                re_guess,
+                &mut state,
+            )?;
+            re_guess = road.effective_radius;
+            solved = Some(road);
+            Ok(Round::Solved(road.effective_radius))
+        },
+    )?;
+    if let Settled::Exhausted { rounds, change } = settled {
+        return Err(Error::NoConvergence {
+            what: "speed fixed point omega = V / R_e".into(),
+            iterations: rounds,
+            residual: change,
+        });
+    }
+    let road = solved.expect("a settled fixed point has solved");
+    let problem = prepared.problem(tire.r);
+    let omega = prepared.kernel.omega;
+    Ok(ContactSolution::of(
+        &problem,
+        &road,
+        &state,
+        omega,
+        tire,
+        driver.work(),
+    ))
 }
 
-fn assemble(
-    problem: &ContactProblem,
-    road: &Road,
-    state: &ContactState,
-    omega: f64,
-    rl: f64,
+/// [`super::solve_coupled_static`] by the nested drivers: load control with the R_e
+/// rule inside a secant on the belt slip ([`static_slip`]) inside the speed fixed
+/// point, on the n >= 2 kernel; no sensitivities.
+pub(super) fn solve_coupled_static(
     tire: &Tire,
-    driver: &Driver,
-) -> ContactSolution {
-    let n = problem.grid.len;
-    let ds = tire.r * problem.grid.dphi;
-    let mut s = ContactSolution {
-        phi: problem.grid.angles(),
-        u_b: state.u.iter().map(|u| u[0]).collect(),
-        v_b: state.u.iter().map(|u| u[1]).collect(),
-        beta: state.u.iter().map(|u| u[2]).collect(),
-        u_s: vec![0.0; n],
-        v_s: vec![0.0; n],
-        f_n: vec![0.0; n],
-        f_t: vec![0.0; n],
-        line_load: vec![0.0; n],
-        active: state.active.clone(),
-        ds,
-        fz: 0.0,
-        fx: 0.0,
-        my: 0.0,
-        omega,
-        drum_radius: road.drum_radius,
-        direction: problem.machine.direction,
-        loaded_radius: rl,
-        effective_radius: road.effective_radius,
-        deflection: tire.free_radius() - rl,
-        contact_length: 0.0,
-        phi_entry: 0.0,
-        phi_exit: 0.0,
-        entry_shear: 0.0,
-        iterations: driver.last_iterations,
-        total_iterations: driver.total_iterations,
-        residual: driver.last_residual,
+    load: f64,
+    speed: f64,
+    opts: &ContactOptions,
+) -> Result<super::CoupledContact> {
+    let omega = speed / tire.free_radius();
+    let mut prepared = Prepared::new(tire, omega, 2, opts)?;
+    let mut state = ContactState::undeformed(prepared.grid.len);
+    let mut slip = (0.0, 0.0);
+    let mut solved = None;
+    let settled = speed_fixed_point(
+        &mut prepared,
+        tire,
+        Some(speed),
+        2,
+        opts.n_max,
+        30,
+        Step::Plain,
+        |prepared| {
+            let sol = static_slip(tire, prepared, load, opts, &mut state, &mut slip)?;
+            let effective_radius = sol.effective_radius;
+            solved = Some(sol);
+            Ok(Round::Solved(effective_radius))
+        },
+    )?;
+    if let Settled::Exhausted { rounds, change } = settled {
+        return Err(Error::NoConvergence {
+            what: "speed fixed point omega = V / R_e of the coupled static state (rad/s)".into(),
+            iterations: rounds,
+            residual: change,
+        });
+    }
+    Ok(super::CoupledContact {
+        prepared,
+        state,
+        solution: solved.expect("a settled fixed point has solved"),
+        sensitivities: None,
+    })
+}
+
+/// Load control with R_e solved, and a secant on the belt slip
+/// `s = -x_b - R theta_b` so that the belt is in static equilibrium on its springs,
+/// `x_b = F_x / k_bx`, `theta_b = M_y / k_bt`. `slip` is `(s, x_b)`: the split of s
+/// into the translation `-x_b` and the arc shift `s + x_b` matters only on a drum, at
+/// second order, and follows the last evaluation's `F_x / k_bx` (a fixed point that
+/// contracts by ~(contact length / R_d)^2).
+fn static_slip(
+    tire: &Tire,
+    prepared: &Prepared,
+    load: f64,
+    opts: &ContactOptions,
+    state: &mut ContactState,
+    slip: &mut (f64, f64),
+) -> Result<ContactSolution> {
+    let drum = prepared.machine.drum_radius.is_some();
+    let mut x_b = slip.1;
+    let mut mismatch = |s: f64, state: &mut ContactState| -> Result<(f64, ContactSolution)> {
+        // on the flat road only the sum counts: keep it exactly s
+        let x = if drum { -x_b } else { 0.0 };
+        let shift = TipShift { x, arc: s - x };
+        let sol = solve_prepared(
+            prepared,
+            tire,
+            Control::Load(load),
+            RollingRadius::Solve,
+            shift,
+            opts,
+            state,
+        )?;
+        let f = sol.model_force();
+        x_b = f[0] / tire.k_bx;
+        Ok((s + f[0] / tire.k_bx + tire.r * f[2] / tire.k_bt, sol))
     };
-    let (mut fx_model, mut fz, mut my) = (0.0, 0.0, 0.0);
-    for j in 0..n {
-        let u = &state.u[j];
-        let f = problem.forces(road, j, u);
-        s.u_s[j] = f.u_s;
-        s.v_s[j] = f.v_s;
-        if !state.active[j] {
-            continue;
+    let mut s0 = slip.0;
+    let (mut f0, mut sol) = mismatch(s0, state)?;
+    // Slope estimate: a longitudinal contact stiffness of ~2e6 N/m against the
+    // rim springs referred to the tread; the secant corrects it.
+    let mut s1 = s0 - f0 / (1.0 + 2e6 * (1.0 / tire.k_bx + tire.r * tire.r / tire.k_bt));
+    for _ in 0..40 {
+        if f0.abs() < 1e-14 {
+            *slip = (s0, -sol.fx / tire.k_bx);
+            return Ok(sol);
         }
-        s.f_n[j] = f.f_n;
-        s.f_t[j] = f.f_t;
-        let r = node_resultant(problem.grid.phi(j), tire.r, u, &f);
-        s.line_load[j] = r[1] / ds;
-        fx_model += r[0];
-        fz += r[1];
-        my += r[2];
+        let (f1, sol1) = mismatch(s1, state)?;
+        sol = sol1;
+        let next = if f1 != f0 {
+            s1 - f1 * (s1 - s0) / (f1 - f0)
+        } else {
+            s1
+        };
+        s0 = s1;
+        f0 = f1;
+        s1 = next;
+        if (s1 - s0).abs() < 1e-15 {
+            *slip = (s0, -sol.fx / tire.k_bx);
+            return Ok(sol);
+        }
     }
-    s.fz = fz;
-    s.fx = -fx_model;
-    s.my = my;
-    if let Some((pe, ve, px)) = problem.edges(road, state) {
-        s.phi_entry = pe;
-        s.phi_exit = px;
-        s.entry_shear = ve;
-        s.contact_length = road.effective_radius * (px - pe).abs();
-    }
-    s
+    Err(Error::NoConvergence {
+        what: "static belt slip of the coupled setup".into(),
+        iterations: 40,
+        residual: f0.abs(),
+    })
 }

@@ -1,1 +1,0 @@
-//! Benchmark crate: the benchmarks live in `benches/`; this library is empty.
