@@ -574,3 +574,61 @@ fn expansion_in_the_radius_differentiates_the_tire_not_the_grid() {
         );
     }
 }
+
+/// Largest change of a harmonic of Fx, Fz, My above 1 % of its H1 from `coarse` to
+/// `fine`, in units of what grid refinement may move it (5 % of itself or 0.05 N pp):
+/// <= 1 passes.
+fn refinement_score(coarse: &LinearResponse, fine: &LinearResponse) -> f64 {
+    let mut worst = 0.0_f64;
+    for (a, b) in [
+        (&coarse.fx.1, &fine.fx.1),
+        (&coarse.fz.1, &fine.fz.1),
+        (&coarse.my.1, &fine.my.1),
+    ] {
+        let h1 = a[0].amplitude.max(b[0].amplitude);
+        for (x, y) in a.iter().zip(b) {
+            let (x, y) = (2.0 * x.amplitude, 2.0 * y.amplitude);
+            if x.max(y) <= 0.01 * 2.0 * h1 {
+                continue;
+            }
+            worst = worst.max((x - y).abs() / (0.05 * x.max(y)).max(0.05));
+        }
+    }
+    worst
+}
+
+#[test]
+#[ignore = "fails (issue #20): the trailing edge's tangential traction is summed over whole \
+            node cells, so Fx and My depend on where the edge falls within a cell \
+            (docs/model.md, grid refinement of the harmonics); measured 1.19 of the allowed \
+            change flat at 20 km/h (Fx H1 1.954 -> 1.838 N pp), 1.64 on the 1.707 m drum"]
+fn fast_solver_harmonics_converge_under_grid_refinement() {
+    // issue #20: every reported harmonic above 1 % of H1 moves by < 5 % (or 0.05 N pp)
+    // from the default spacing (2 mm) to a 4x finer one, on the flat road and both
+    // drums, both directions (the fast solver is cheap enough to test the whole set)
+    let tire = Tire::paper_205_55r16();
+    let nu = unbalance_and_runout();
+    for drum_radius in [None, Some(0.8535), Some(0.4267)] {
+        for direction in [Direction::Forward, Direction::Reverse] {
+            for kmh in [20.0, 120.0, 200.0] {
+                let response = |spacing: f64| {
+                    let opts = ContactOptions {
+                        node_spacing: spacing,
+                        machine: Machine {
+                            drum_radius,
+                            direction,
+                        },
+                        ..ContactOptions::default()
+                    };
+                    let setup = Setup::new(&tire, 4000.0, kmh / 3.6, &opts).unwrap();
+                    LinearModel::new(&setup, 10).unwrap().response(&nu).unwrap()
+                };
+                let score = refinement_score(&response(2e-3), &response(0.5e-3));
+                assert!(
+                    score <= 1.0,
+                    "{drum_radius:?} {direction:?} {kmh} km/h: change {score:.2} of allowed"
+                );
+            }
+        }
+    }
+}
