@@ -137,13 +137,13 @@ def _imports(path: Path, lazy: bool) -> set[str]:
 
 
 def test_no_import_cycle_through_the_tire_modules():
-    """tire.py -> tir.py -> rolling.py -> tire.py was a cycle (issue #7): the .tir
-    reader is a parser, and no module that tire.py needs imports the model. The tire
-    modules' own imports count also inside functions; elsewhere module level."""
+    """tire.py -> tir.py -> rolling.py -> tire.py was a cycle (issue #7), and tire.py
+    -> _fit.py -> units.py -> tire.py another (issue #18, held open by a lazy import):
+    the .tir reader is a parser, Tire knows nothing of fitting (``Tire.from_tir``
+    delegates to the fitter tirering.fit installs). Imports inside functions count."""
     pkg = Path(tr.__file__).parent
-    mine = {"tire", "tir", "_fit", "fit"}
-    graph = {p.stem: _imports(p, lazy=p.stem in mine) for p in pkg.glob("*.py")}
-    assert "rolling" in graph["fit"]  # the scan sees real imports
+    graph = {p.stem: _imports(p, lazy=True) for p in pkg.glob("*.py")}
+    assert "rolling" in graph["fit"] and "tire" in graph["units"]  # real imports seen
 
     def reach(start: str) -> set[str]:
         seen, todo = set(), [start]
@@ -157,6 +157,28 @@ def test_no_import_cycle_through_the_tire_modules():
     for module in ("tire", "tir", "_fit", "fit"):
         assert module not in reach(module), f"{module} imports itself through {reach(module)}"
     assert reach("tir") <= {"errors", "_tirering"}
+    assert reach("tire") <= {"errors", "tir", "_tirering"}
+
+
+def test_from_tir_delegates_to_the_fit(monkeypatch):
+    """Tire.from_tir(fit=True) calls the fitter tirering.fit installed, with the path
+    and the base tire, and returns its tire."""
+    from tirering import tire as tire_module
+
+    calls = []
+    paper = tr.Tire.paper_205_55r16()
+    monkeypatch.setattr(tire_module, "_tir_fitter", lambda p, b: calls.append((p, b)) or paper)
+    path = Path(__file__).parent / "data" / "small_rigid_ring.tir"
+    assert tr.Tire.from_tir(path) is paper
+    assert calls == [(path, paper)]
+
+
+def test_toml_without_an_optional_field_reads_as_the_default(tire):
+    """A tire file written before ``tread_softening`` existed reads as the linear tread."""
+    text = "\n".join(
+        line for line in tire.to_toml().splitlines() if not line.startswith("tread_softening")
+    )
+    assert tr.Tire.from_toml(text) == tire and tire.tread_softening == 0.0
 
 
 @pytest.mark.parametrize(

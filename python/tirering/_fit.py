@@ -1,11 +1,10 @@
 """Engine of tire fitting (SPEC §11): targets, the model side of each quantity, bounded
 least squares and the identifiability analysis.
 
-This module sits below :mod:`tirering.tire` (``Tire.from_tir`` fits with it), so it
-never imports ``tire.py`` or the model wrappers that do (``rolling``, ``contact``,
-``modal``): it calls the compiled core directly and works on Tire *instances*
-(``start.replace(...)``). The public entry point with the default start is
-:func:`tirering.fit.fit_tire`.
+It calls the compiled core directly and works on Tire *instances*
+(``start.replace(...)``); :class:`tirering.tire.Tire` knows nothing of fitting
+(``Tire.from_tir`` delegates to the fitter :mod:`tirering.fit` registers). The public
+entry point with the default start is :func:`tirering.fit.fit_tire`.
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -29,12 +28,9 @@ from tqdm import tqdm
 from . import _tirering
 from .errors import ConvergenceError, ParameterError, parameter_error, require_real
 from .tir import PLAUSIBLE as TIR_PLAUSIBLE
-from .tir import mf61_targets, read_tir, rigid_ring_from_tir, tir_value
+from .tir import WIDTH_RANGE, mf61_targets, read_tir, require_keys, rigid_ring_from_tir, tir_value
+from .tire import Tire
 from .units import KMH, SPEED_KMH_MAX
-
-if TYPE_CHECKING:
-    from .tire import Tire
-
 
 #: quantity -> (model group, needs load, mode-number range or None, description)
 QUANTITIES: dict[str, tuple[str, bool, tuple[int, int] | None, str]] = {
@@ -68,7 +64,7 @@ for _q in ("deflection", "contact_length", "vertical_stiffness"):
 #: Default free fields (SPEC §11).
 DEFAULT_FREE = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t", "h0")
 #: Fields allowed to be zero (SPEC §8): fitted linearly with lower bound 0.
-ZERO_ALLOWED = frozenset({"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"})
+ZERO_ALLOWED = frozenset(name for name, _, _, zero in _tirering.TIRE_FIELDS if zero)
 #: Fields scaled together by the pre-fit (one common factor) before the full fit.
 _STIFFNESS = ("EI", "k_u", "k_v", "k_tread_n", "k_tread_t")
 #: Relative standard error below which a free parameter is "determined".
@@ -247,14 +243,7 @@ class _Model:
         self.n_max = max((n for q, _, _, n in self.rows if q == "frequency"), default=-1)
 
     def _call(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs, **self.drum)
-        except TypeError:
-            if self.drum:
-                raise parameter_error(
-                    "drum_radius", self.drum["drum_radius"], "None (no drum road in this build)"
-                ) from None
-            raise
+        return fn(*args, **kwargs, **self.drum)
 
     def _ring(self, tire: Tire, load: float, speed_kmh: float, tangent: bool) -> dict[str, float]:
         spin: dict[str, float] = {"speed": speed_kmh * KMH} if speed_kmh else {"omega": 0.0}
@@ -330,11 +319,28 @@ class _Space:
     free_radius: float | None
 
     @classmethod
-    def build(cls, start: Tire, free: Sequence[str], free_radius: float | None) -> _Space:
+    def build(
+        cls,
+        start: Tire,
+        free: Sequence[str],
+        free_radius: float | None,
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+    ) -> _Space:
+        """``bounds``: name -> (low, high) values of a > 0 field, replacing the default
+        [start / BOUND, start * BOUND]."""
+        bounds = bounds or {}
         log, scale, lo, hi = [], [], [], []
         for name in free:
             v = float(getattr(start, name))
-            if name in ZERO_ALLOWED:
+            if name in bounds:
+                low, high = bounds[name]
+                if not 0 < low <= v <= high:
+                    raise parameter_error(f"bounds[{name}]", (low, high), f"0 < low <= {v} <= high")
+                log.append(True)
+                scale.append(v)
+                lo.append(math.log(low / v))
+                hi.append(math.log(high / v))
+            elif name in ZERO_ALLOWED:
                 s = v if v > 0 else 1.0
                 log.append(False)
                 scale.append(s)
@@ -366,6 +372,8 @@ class _Space:
         if self.free_radius is not None:
             h0 = changes.get("h0", self.start.h0)
             changes["R"] = self.free_radius - h0
+        if "b" in changes and "rho" not in changes:  # b moves, rho b h stays
+            changes["rho"] = self.start.rho * self.start.b / changes["b"]
         for _ in range(len(self.free) + 1):
             try:
                 return self.start.replace(**changes)
@@ -426,9 +434,30 @@ class FitResult:
         fitted = r[(r.weight > 0) & (r.quantity != "free_radius")]
         return float(fitted.rel_error.abs().max())
 
+    @property
+    def out_of_tolerance(self) -> tuple[str, ...]:
+        """Labels of the rows whose |rel_error| exceeds their ``tolerance`` (rows
+        without a tolerance are not checked)."""
+        r = self.residuals
+        if "tolerance" not in r:
+            return ()
+        checked = r[r.tolerance.notna()]
+        return tuple(checked.label[checked.rel_error.abs() > checked.tolerance])
+
+    def tolerance_line(self) -> str:
+        """One line: how many rows are out of tolerance, and which."""
+        r = self.residuals
+        checked = int(r.tolerance.notna().sum()) if "tolerance" in r else 0
+        if not checked:
+            return "tolerance: no row has one (a `tolerance` column sets it)"
+        out = self.out_of_tolerance
+        names = f": {', '.join(out)}" if out else ""
+        return f"{len(out)} of {checked} rows out of tolerance{names}"
+
     def report(self) -> str:
-        """Text: convergence, the residual table, the identifiability table, and the
-        undetermined parameters and unaffected targets by name."""
+        """Text: a first line saying how many rows are out of tolerance, convergence,
+        the residual table, the identifiability table, and the undetermined parameters
+        and unaffected targets by name."""
         res = self.residuals[
             ["label", "value", "model", "rel_error", "sd", "weight"]
             + (["tolerance", "within_tolerance"] if "tolerance" in self.residuals else [])
@@ -437,6 +466,7 @@ class FitResult:
         ident = self.identifiability.copy()
         ident["rel_se"] = ident.rel_se.map(lambda v: f"{100 * v:.3g} %" if math.isfinite(v) else v)
         lines = [
+            self.tolerance_line(),
             f"fit: {'converged' if self.converged else 'NOT converged'} ({self.message}); "
             f"{self.evaluations} model evaluations in {self.seconds:.1f} s; "
             f"max |rel error| {100 * self.max_rel_error:.3f} %",
@@ -740,8 +770,10 @@ def run_fit(
     weights: Mapping[str, float] | None = None,
     drum_radius: float | None = None,
     progress: bool | None = False,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
 ) -> FitResult:
-    """The fit of :func:`tirering.fit_tire` from an explicit start tire."""
+    """The fit of :func:`tirering.fit_tire` from an explicit start tire; ``bounds``
+    replaces the default range of some > 0 free fields (name -> (low, high))."""
     t0 = time.perf_counter()
     table = read_targets(targets)
     if weights is not None:
@@ -769,7 +801,7 @@ def run_fit(
     free_radius = float(radii.iloc[0]) if len(radii) else None
     if free_radius is not None and "R" in free:
         raise parameter_error("free", "R", "not free with a free_radius target (R = value - h0)")
-    space = _Space.build(start, free, free_radius)
+    space = _Space.build(start, free, free_radius, bounds)
     fr = free_radius if free_radius is not None else start.R + start.h0
     for i in np.flatnonzero((table.quantity == "effective_radius").to_numpy()):
         if table.value.iloc[i] >= fr:
@@ -841,11 +873,21 @@ def run_fit(
     )
 
 
+#: Free fields of a ``.tir`` fit: the default ones and the belt width b (SPEC §11).
+#: ``tread_softening`` (docs/model.md "Tread softening") is not among them: the contact
+#: solvers' cold start does not yet converge robustly with a softening tread.
+TIR_FREE = (*DEFAULT_FREE, "b")
+
+
 def tir_start(path: str | Path, base: Tire) -> Tire:
     """Start of a ``.tir`` fit: ``base``'s flexible ring scaled to the file's size —
-    b = WIDTH (stiffnesses per unit length scaled with the width), p0 = NOMPRES,
-    R + h0 = UNLOADED_RADIUS with h0 scaled with the radius — and the file's rigid ring."""
+    belt width b = 0.75 WIDTH (:data:`tirering.tir.WIDTH_RANGE`; the stiffnesses per
+    unit length scaled with it), p0 = NOMPRES, R + h0 = UNLOADED_RADIUS with h0 scaled
+    with the radius — and the file's
+    rigid ring, with R_c = RIM_RADIUS where the file gives it. A file lacking a key the
+    fit needs is refused naming every missing key (:func:`tirering.tir.require_keys`)."""
     sections = read_tir(path)
+    require_keys(sections, fit=True)
     params, meta = rigid_ring_from_tir(path)
     r0 = tir_value(sections, "UNLOADED_RADIUS", "DIMENSION")
     width = tir_value(sections, "WIDTH", "DIMENSION")
@@ -854,12 +896,18 @@ def tir_start(path: str | Path, base: Tire) -> Tire:
         if not isinstance(v, float) or not math.isfinite(v) or v <= 0:
             raise parameter_error(key, v, "present in the .tir file and > 0")
     assert isinstance(r0, float) and isinstance(width, float) and isinstance(p0, float)
-    w = width / base.b
+    rim = tir_value(sections, "RIM_RADIUS", "DIMENSION")
+    if isinstance(rim, float) and math.isfinite(rim):
+        if not 0 < rim < r0:
+            raise parameter_error("RIM_RADIUS", rim, f"0 < RIM_RADIUS < UNLOADED_RADIUS = {r0}")
+        params["R_c"] = rim
+    b = WIDTH_RANGE[1] * width
+    w = b / base.b
     h0 = base.h0 * r0 / (base.R + base.h0)
     changes = {k: getattr(base, k) * w for k in _STIFFNESS}
     return dataclasses.replace(
         base,
-        b=width,
+        b=b,
         p0=p0,
         R=r0 - h0,
         h0=h0,
@@ -878,14 +926,17 @@ TIR_CACHE_SIZE = 16
 
 def _fit_tir(path: str, base: Tire, progress: bool | None) -> FitResult:
     start = tir_start(path, base)
-    result = run_fit(mf61_targets(path), start, progress=progress)
+    width = float(tir_value(read_tir(path), "WIDTH", "DIMENSION"))
+    low, _, high = WIDTH_RANGE
+    bounds = {"b": (low * width, high * width)}
+    result = run_fit(mf61_targets(path), start, TIR_FREE, progress=progress, bounds=bounds)
     r = result.residuals
     summary: dict[str, Any] = {
         "converged": result.converged,
         "free": ", ".join(result.free),
         "undetermined": ", ".join(result.undetermined),
         "max_rel_error": result.max_rel_error,
-        "within_tolerance": bool(r.within_tolerance[r.tolerance.notna()].all()),
+        "within_tolerance": not result.out_of_tolerance,
     }
     summary["rel_error"] = {lab: float(v) for lab, v in zip(r.label, r.rel_error, strict=True)}
     meta = {**dict(start.metadata), "fit": summary}

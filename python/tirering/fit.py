@@ -3,8 +3,9 @@
 :func:`fit_tire` adjusts free Tire fields so that the model reproduces measured targets
 (bounded non-linear least squares, ``scipy.optimize.least_squares``); :func:`fit_tir`
 does it for the MF 6.1 characteristics of a property file (what ``Tire.from_tir`` uses).
-The engine lives in ``tirering._fit`` (below ``tire.py``, so that ``Tire.from_tir`` can
-fit without an import cycle).
+The engine lives in ``tirering._fit``; this module installs it as the fit behind
+``Tire.from_tir`` (:func:`tirering.tire.set_tir_fitter`), so that ``tire.py`` imports
+nothing of fitting.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from ._fit import DEFAULT_FREE, QUANTITIES, FitResult, read_targets
 from .errors import parameter_error
 from .rolling import static_state
 from .tir import mf61_targets
-from .tire import Tire
+from .tire import Tire, set_tir_fitter
 
 __all__ = [
     "DEFAULT_FREE",
@@ -78,6 +79,9 @@ def fit_tir(
     Deterministic and cached per file (path, modification time, size) and base."""
     base = base if base is not None else Tire.paper_205_55r16()
     return _fit.fit_tir(path, base, progress)
+
+
+set_tir_fitter(lambda path, base: _fit.fit_tir(path, base).tire)
 
 
 def vertical_stiffness_report(tire: Tire, load: float | None = None) -> pd.DataFrame:

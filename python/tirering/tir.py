@@ -173,13 +173,55 @@ def _required(sections: dict[str, dict[str, float | str]], key: str, section: st
     return v
 
 
+#: Keys a whole-tire fit reads beyond :data:`REQUIRED` (the rigid ring), by section.
+FIT_REQUIRED = {
+    "UNLOADED_RADIUS": "DIMENSION",
+    "WIDTH": "DIMENSION",
+    "NOMPRES": "OPERATING_CONDITIONS",
+    "FNOMIN": "VERTICAL",
+    "VERTICAL_STIFFNESS": "VERTICAL",
+}
+#: Belt width b of a fit as fractions of WIDTH: (low, start, high) (SPEC §11).
+WIDTH_RANGE = (0.5, 0.75, 1.0)
+
+
+def require_keys(sections: dict[str, dict[str, float | str]], fit: bool) -> None:
+    """Refuse a file that lacks a key the tire needs — the rigid ring's
+    (:data:`REQUIRED`) and, with ``fit``, the fit's (:data:`FIT_REQUIRED`) — naming
+    every missing key at once and the way round (SPEC §11). The error's
+    ``parameter`` is the first missing key, ``.missing`` all of them."""
+    needed = {**REQUIRED, **(FIT_REQUIRED if fit else {})}
+    missing = [k for k, sec in needed.items() if not isinstance(tir_value(sections, k, sec), float)]
+    if not missing:
+        return
+    where = ", ".join(f"[{needed[k]}] {k}" for k in missing)
+    belt = [k for k in missing if k in REQUIRED]
+    if belt:
+        way = (
+            "an MF-Swift (MF 6.1/6.2) file has them; for an MF 5.2 file add the belt keys "
+            "(e.g. from a tire of similar size; Tire.from_tir(path, fit=False) needs them too)"
+        )
+    else:
+        way = (
+            "add them, or use Tire.from_tir(path, fit=False): the file's rigid ring on the "
+            "base tire's flexible ring, no fit"
+        )
+    err = parameter_error(missing[0], None, f"present in the .tir file; missing: {where}; {way}")
+    err.missing = tuple(missing)  # type: ignore[attr-defined]
+    raise err
+
+
 #: Target loads of :func:`mf61_targets`, as fractions of FNOMIN (SPEC §11).
 LOAD_FRACTIONS = (0.5, 1.0, 1.5)
 #: Weight of the rows at FNOMIN (the uniformity-test load) relative to 0.5 and 1.5 FNOMIN,
 #: which shape the curve: the ring cannot follow every MF 6.1 curve at once.
 NOMINAL_WEIGHT = 30.0
+#: Quantities whose FNOMIN row weighs :data:`NOMINAL_WEIGHT`.
+NOMINAL_ROWS = ("deflection", "vertical_stiffness", "contact_length", "effective_radius")
 #: Tolerance of each MF 6.1 target (SPEC §11); the target's sd is a third of it.
 TOLERANCE = {
+    "free_radius": 1e-12,
+    "ring_deflection": 1.0 / 3.0,
     "deflection": 0.03,
     "vertical_stiffness": 0.03,
     "contact_length": 0.05,
@@ -191,7 +233,7 @@ def mf61_targets(
     path: str | Path,
     load_fractions: Sequence[float] = LOAD_FRACTIONS,
     *,
-    stiffness_at_every_load: bool = False,
+    stiffness_at_every_load: bool = True,
 ) -> list[dict[str, Any]]:
     """Fit targets from the MF 6.1 formulas of a ``.tir`` file (SPEC §11), at nominal
     pressure and zero speed, loads ``load_fractions`` x FNOMIN (default 0.5, 1, 1.5):
@@ -202,7 +244,9 @@ def mf61_targets(
       (Q_FZ2 = 0 where absent), compared with the model's R + h0 - R_l. MF measures
       rho from R_Omega = Q_RE0 R0 (0.12 mm below R0 for the shared file, 0.5 % of rho
       at FNOMIN); the target is rho itself, the stricter of the two readings here;
-    - ``vertical_stiffness`` at F_z0 (at every load with ``stiffness_at_every_load``):
+    - ``ring_deflection`` of the standalone ring at F_z0 near rho (sd 10 %, tolerance a
+      third: the ring alone within a factor 1.5 of the tire, SPEC §11);
+    - ``vertical_stiffness`` at every load (at F_z0 only without ``stiffness_at_every_load``):
       dF_z/drho = sqrt(Q_FZ1^2 + 4 Q_FZ2 F_z/F_z0) F_z0/R0 (= C_z at F_z0 when Q_FZ1 is
       computed);
     - ``contact_length`` 2a, a = R0 (Q_RA2 F_z/(C_z R0) + Q_RA1 sqrt(F_z/(C_z R0))),
@@ -231,14 +275,14 @@ def mf61_targets(
         raise parameter_error("Q_FZ1", q_fz1, "> 0")
 
     def row(quantity: str, value: float, load: float | None = None) -> dict[str, Any]:
-        tol = TOLERANCE.get(quantity, math.nan)
+        tol = TOLERANCE[quantity]
         scale = r0 - value if quantity == "effective_radius" else value
         return {
             "quantity": quantity,
             "value": value,
             "load": math.nan if load is None else load,
-            "sd": scale * tol / 3.0,
-            "weight": NOMINAL_WEIGHT if load == fz0 else 1.0,
+            "sd": scale * max(tol, 0.03) / 3.0,
+            "weight": NOMINAL_WEIGHT if load == fz0 and quantity in NOMINAL_ROWS else 1.0,
             "tolerance": tol,
         }
 
@@ -249,6 +293,8 @@ def mf61_targets(
         f = fz / fz0
         x = 2.0 * f / (q_fz1 + math.sqrt(q_fz1**2 + 4.0 * q_fz2 * f))  # rho / R0
         rows.append(row("deflection", x * r0, fz))
+        if fz == fz0:
+            rows.append(row("ring_deflection", x * r0, fz))
     for fz in loads:  # dF_z/drho = (Q_FZ1 + 2 Q_FZ2 rho/R0) F_z0/R0 = C_z at F_z0
         k = math.sqrt(q_fz1**2 + 4.0 * q_fz2 * fz / fz0) * fz0 / r0
         if fz == fz0 or stiffness_at_every_load:

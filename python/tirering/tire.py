@@ -6,13 +6,12 @@ import dataclasses
 import json
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from . import _tirering
-from ._fit import fit_tir
 from .errors import as_real, parameter_error
 from .tir import rigid_ring_from_tir
 
@@ -25,6 +24,22 @@ MAGNITUDE = (1e-9, 1e12)
 FIELD_DOCS: dict[str, tuple[str, str]] = {
     name: (unit, doc) for name, doc, unit, _ in _tirering.TIRE_FIELDS
 }
+
+#: The whole-tire fit behind ``Tire.from_tir(path, base)``: (path, base) -> fitted Tire.
+#: Set by :mod:`tirering.fit` (above this module; ``import tirering`` imports it) through
+#: :func:`set_tir_fitter`, so that Tire knows nothing of fitting.
+_tir_fitter: Callable[[Path, Tire], Tire] | None = None
+
+
+def set_tir_fitter(fitter: Callable[[Path, Tire], Tire]) -> None:
+    """Install the fit behind ``Tire.from_tir(fit=True)`` (done by :mod:`tirering.fit`)."""
+    global _tir_fitter
+    _tir_fitter = fitter
+
+
+#: Fields with a default (model options whose default is the paper's model): a tire
+#: file written before they existed reads as that model.
+_OPTIONAL = {"tread_softening": 0.0}
 
 
 @dataclass(frozen=True)
@@ -58,6 +73,7 @@ class Tire:
     zeta_bz: float
     zeta_bt: float
     R_c: float
+    tread_softening: float = 0.0
     name: str = "custom"
     metadata: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -92,11 +108,12 @@ class Tire:
     def from_tir(cls, path: str | Path, base: Tire | None = None, *, fit: bool = True) -> Tire:
         """A whole tire from an MF-Tyre/MF-Swift ``.tir`` file (SPEC §8, §11).
 
-        ``fit=True``: the rigid-ring group from the file; b = WIDTH, p0 = NOMPRES,
-        R + h0 = UNLOADED_RADIUS; the flexible ring of ``base`` (default: the paper's
-        tire), scaled to that size, fitted to the file's MF 6.1 load-deflection curve,
-        vertical stiffness, contact length and rolling radius. ``metadata["fit"]`` says
-        what was fitted and how well; :func:`tirering.fit.fit_tir` returns the whole
+        ``fit=True``: the rigid-ring group from the file; p0 = NOMPRES,
+        R + h0 = UNLOADED_RADIUS, R_c = RIM_RADIUS; the flexible ring of ``base``
+        (default: the paper's tire), scaled to that size, with the belt width b and the
+        tread softening fitted to the file's MF 6.1 load-deflection curve, vertical
+        stiffness, contact length and rolling radius at 0.5, 1 and 1.5 FNOMIN.
+        ``metadata["fit"]`` says what was fitted and how well; :func:`tirering.fit.fit_tir` returns the whole
         :class:`~tirering.fit.FitResult` (residual and identifiability tables). Cached
         per file and modification time.
 
@@ -109,7 +126,8 @@ class Tire:
         if not isinstance(base, Tire):
             raise parameter_error("base", base, "a tirering.Tire (e.g. Tire.paper_205_55r16())")
         if fit:
-            return fit_tir(p, base).tire
+            assert _tir_fitter is not None, "set by tirering.fit, which tirering imports"
+            return _tir_fitter(p, base)
         params, meta = rigid_ring_from_tir(p)
         name = f"{base.name} + rigid ring of {p.name}"
         return dataclasses.replace(base, name=name, metadata=meta, **params)
@@ -153,7 +171,7 @@ class Tire:
             if key not in known:
                 raise parameter_error(key, data[key], f"one of the Tire fields {list(FIELD_DOCS)}")
         for key in FIELD_DOCS:
-            if key not in data:
+            if key not in data and key not in _OPTIONAL:
                 raise parameter_error(key, None, "present (every Tire field is required)")
         return cls(**dict(data))
 

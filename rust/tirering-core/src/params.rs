@@ -88,6 +88,8 @@ tire_fields! {
     k_tread_n: "k_tread_n", "N/m^2", false;
     /// Tread tangential stiffness per unit circumferential length k'_G (N/m^2).
     k_tread_t: "k_tread_t", "N/m^2", false;
+    /// Softening of the normal tread law with compression c, F = k'_E c / (1 + s c/h0) (-; 0: linear).
+    tread_softening: "tread_softening", "-", true;
     /// Rigid ring (belt) mass (kg).
     m_b: "m_b", "kg", false;
     /// Rim–belt horizontal spring (N/m).
@@ -128,6 +130,7 @@ impl Tire {
             h0,
             k_tread_n: 3.3e5 / h0,
             k_tread_t: 3.93e5 / h0,
+            tread_softening: 0.0,
             m_b,
             k_bx: 1.7e6,
             k_bz: 1.04e6,
@@ -285,7 +288,7 @@ mod tests {
     }
 
     fn with_field(mut t: Tire, i: usize, value: f64) -> Tire {
-        let slots: [&mut f64; 22] = [
+        let slots: [&mut f64; 23] = [
             &mut t.b,
             &mut t.h,
             &mut t.rho,
@@ -299,6 +302,7 @@ mod tests {
             &mut t.h0,
             &mut t.k_tread_n,
             &mut t.k_tread_t,
+            &mut t.tread_softening,
             &mut t.m_b,
             &mut t.k_bx,
             &mut t.k_bz,

@@ -38,7 +38,7 @@ use crate::params::Tire;
 use super::ContactOptions;
 use super::driver::{ContactSolution, Control, Prepared, RollingRadius, solution_of};
 use super::newton::{ActiveSetGuard, ContactProblem, ContactState, DISPUTED_GAP, max_change};
-use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces};
+use super::tread::{NodeForces, Road, Tread, TreadSpring, node_forces, normal_law};
 
 /// Local inputs of a node: `[u_b, v_b, beta, d, x_tip, h_local, e]` (`e` the relative
 /// change of the node's normal tread stiffness).
@@ -82,7 +82,8 @@ pub fn node_linearisation(
     let (sb, cb) = u[2].sin_cos();
     let (sp, cp) = sin_cos_phi;
     let (us, vs, f_n, f_t) = (f.u_s, f.v_s, f.f_n, f.f_t);
-    let (k_n, k_t) = (spring.k_n, spring.k_t);
+    let k_t = spring.k_t;
+    let (_, k_n) = normal_law(spring.k_n, us - spring.h_local, spring.softening);
     let dus = [-cb, -sb, vs, ce, se, 0.0, 0.0];
     let dvs = [sb, -cb, -us, -se, ce, 0.0, 0.0];
     let fx = f_n * se + f_t * ce;
@@ -223,6 +224,7 @@ impl<'a> ContactProblem<'a> {
             k_t: self.tread.k_t[j],
             h_local: self.tread.h_local[j],
             moment: self.tread.moment,
+            softening: self.tread.softening,
         }
     }
 
@@ -413,7 +415,9 @@ impl<'a> ContactProblem<'a> {
                 .map(|&j| self.linearisation(road, j, &state.u[j]))
                 .collect();
             let conditions = self.conditions(road, state, &nodes, &lin, &globals, &free);
-            let refactor = cache.as_ref().is_none_or(|c| c.active != active);
+            // a softening tread law's H moves with the compression: no chord steps
+            let refactor = self.tread.softening != 0.0
+                || cache.as_ref().is_none_or(|c| c.active != active);
             let chord = !refactor;
             if refactor {
                 let m = 3 * na + ng;
@@ -855,6 +859,7 @@ fn coarse_solution(
         k_n: nearest.iter().map(|&j| tread.k_n[j] * scale).collect(),
         k_t: nearest.iter().map(|&j| tread.k_t[j] * scale).collect(),
         moment: tread.moment,
+        softening: tread.softening,
     };
     let start = coarse_solution(
         tire,

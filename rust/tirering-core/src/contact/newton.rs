@@ -233,6 +233,7 @@ impl<'a> ContactProblem<'a> {
                 k_t: self.tread.k_t[j],
                 h_local: self.tread.h_local[j],
                 moment: self.tread.moment,
+                softening: self.tread.softening,
             },
             jacobian,
         )

@@ -17,6 +17,8 @@ pub struct Tread {
     pub k_t: Vec<f64>,
     /// Apply the tread moment on the ring.
     pub moment: bool,
+    /// Softening of the normal law, sigma = `tread_softening` / h0 (1/m; 0: linear).
+    pub softening: f64,
 }
 
 impl Tread {
@@ -28,6 +30,7 @@ impl Tread {
             k_n: vec![tire.k_tread_n * ds; grid.len],
             k_t: vec![tire.k_tread_t * ds; grid.len],
             moment,
+            softening: tire.tread_softening / tire.h0,
         }
     }
 }
@@ -232,6 +235,23 @@ pub struct TreadSpring {
     pub h_local: f64,
     /// Apply the tread moment on the ring.
     pub moment: bool,
+    /// Softening of the normal law sigma (1/m; 0: linear), see [`normal_law`].
+    pub softening: f64,
+}
+
+/// The normal tread law of one node: `(F_n, dF_n/du_s)` for the gap `g = u_s - h_local`
+/// (< 0 in compression, c = -g). Linear, `F_n = k_n g`, when `softening` sigma is 0
+/// (SPEC §4); otherwise softening with compression (docs/model.md, "Tread softening"):
+/// `F_n = k_n g / (1 + sigma c)`, `dF_n/du_s = k_n / (1 + sigma c)^2` — the initial
+/// stiffness k_n, tending to the line load `k_n / sigma` at large compression; for
+/// `g > 0` (a node held in the set while clear of the road) linear, C1 at g = 0.
+#[inline]
+pub fn normal_law(k_n: f64, gap: f64, softening: f64) -> (f64, f64) {
+    if softening == 0.0 || gap >= 0.0 {
+        return (k_n * gap, k_n);
+    }
+    let d = 1.0 - softening * gap;
+    (k_n * gap / d, k_n / (d * d))
 }
 
 /// Forces of an active node and their Jacobian (SPEC §4).
@@ -266,8 +286,9 @@ pub fn node_forces_at(
         k_t,
         h_local,
         moment,
+        softening,
     } = *spring;
-    let f_n = k_n * (us - h_local);
+    let (f_n, k_tangent) = normal_law(k_n, us - h_local, softening);
     let f_t = k_t * vs;
     let f_u = f_n * cb - f_t * sb;
     let f_v = f_n * sb + f_t * cb;
@@ -277,7 +298,7 @@ pub fn node_forces_at(
     let dvs = [sb, -cb, -us];
     let mut jac = Matrix3::zeros();
     for c in (0..3).filter(|_| jacobian) {
-        let dfn = k_n * dus[c];
+        let dfn = k_tangent * dus[c];
         let dft = k_t * dvs[c];
         let mut dfu = dfn * cb - dft * sb;
         let mut dfv = dfn * sb + dft * cb;
@@ -363,6 +384,47 @@ mod tests {
             let s = road.effective_radius * phi + shift.arc;
             assert!((angle - s / 0.4267).abs() < 1e-14, "angle {angle}");
         }
+    }
+
+    /// A compressed node of the softening law: its Jacobian is the central difference
+    /// of its forces, and the law's tangent that of the force.
+    #[test]
+    fn softening_law_jacobian_is_the_derivative_of_its_forces() {
+        for softening in [0.0, 40.0, 400.0] {
+            let spring = TreadSpring {
+                k_n: 5e4,
+                k_t: 6e4,
+                h_local: 0.0125,
+                moment: true,
+                softening,
+            };
+            let (phi, x_tip, depth, radius) = (0.05, 0.0165, 0.318, 0.32);
+            let u = Vector3::new(-3e-3, 1e-4, 2e-3);
+            let f = node_forces(phi, x_tip, depth, radius, &u, &spring);
+            assert!(f.u_s < spring.h_local, "compressed");
+            let h = 1e-8;
+            for c in 0..3 {
+                let mut up = u;
+                let mut dn = u;
+                up[c] += h;
+                dn[c] -= h;
+                let qp = node_forces(phi, x_tip, depth, radius, &up, &spring).q;
+                let qm = node_forces(phi, x_tip, depth, radius, &dn, &spring).q;
+                let fd = (qp - qm) / (2.0 * h);
+                for r in 0..3 {
+                    let scale = f.jac.column(c).amax().max(1e-3);
+                    assert!((fd[r] - f.jac[(r, c)]).abs() < 1e-5 * scale, "{softening} {r} {c}");
+                }
+            }
+            let g = f.u_s - spring.h_local;
+            let (_, k) = normal_law(spring.k_n, g, softening);
+            let fd = (normal_law(spring.k_n, g + 1e-9, softening).0
+                - normal_law(spring.k_n, g - 1e-9, softening).0)
+                / 2e-9;
+            assert!((fd - k).abs() < 1e-6 * k);
+        }
+        // the default law is the linear one, bit for bit
+        assert_eq!(normal_law(5e4, -3e-3, 0.0), (5e4 * -3e-3, 5e4));
     }
 
     #[test]
