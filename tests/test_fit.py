@@ -93,6 +93,8 @@ def test_residual_table_and_report(round_trip):
         assert label in text
     for name in result.free:
         assert name in text
+    # no tolerance column: the first line says so (SPEC §11: report opens with it)
+    assert text.splitlines()[0].startswith("tolerance: no row") and not result.out_of_tolerance
 
 
 def test_ring_quantities_round_trip(tire):

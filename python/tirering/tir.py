@@ -125,8 +125,9 @@ def tir_value(sections: dict[str, dict[str, float | str]], key: str, section: st
 
 def rigid_ring_from_tir(path: str | Path) -> tuple[dict[str, float], dict[str, Any]]:
     """(rigid-ring parameters, metadata) from a ``.tir`` file; a missing or non-positive
-    required key is a ParameterError naming it."""
+    required key is a ParameterError naming every missing one (:func:`require_keys`)."""
     sections = read_tir(path)
+    require_keys(sections, fit=False)
     vals: dict[str, float] = {}
     for key, section in REQUIRED.items():
         v = tir_value(sections, key, section)
