@@ -326,13 +326,24 @@ class _Space:
         free_radius: float | None,
         bounds: Mapping[str, tuple[float, float]] | None = None,
     ) -> _Space:
-        """``bounds``: name -> (low, high) values of a > 0 field, replacing the default
-        [start / BOUND, start * BOUND]."""
+        """``bounds``: name -> (low, high) values of a field, replacing the default
+        [start / BOUND, start * BOUND] (or [0, BOUND start] of a zero-allowed one)."""
         bounds = bounds or {}
         log, scale, lo, hi = [], [], [], []
         for name in free:
             v = float(getattr(start, name))
-            if name in bounds:
+            if name in bounds and name in ZERO_ALLOWED:
+                low, high = bounds[name]
+                s = v if v > 0 else 1.0
+                if not 0 <= low <= v <= high:
+                    raise parameter_error(
+                        f"bounds[{name}]", (low, high), f"0 <= low <= {v} <= high"
+                    )
+                log.append(False)
+                scale.append(s)
+                lo.append(low / s)
+                hi.append(high / s)
+            elif name in bounds:
                 low, high = bounds[name]
                 if not 0 < low <= v <= high:
                     raise parameter_error(f"bounds[{name}]", (low, high), f"0 < low <= {v} <= high")
@@ -873,17 +884,19 @@ def run_fit(
     )
 
 
-#: Free fields of a ``.tir`` fit: the default ones and the belt width b (SPEC §11).
-#: ``tread_softening`` (docs/model.md "Tread softening") is not among them: the contact
-#: solvers' cold start does not yet converge robustly with a softening tread.
-TIR_FREE = (*DEFAULT_FREE, "b")
+#: Free fields of a ``.tir`` fit: the default ones, the belt width b and the tread
+#: softening (SPEC §11; docs/model.md "Tread softening").
+TIR_FREE = (*DEFAULT_FREE, "b", "tread_softening")
+#: Start and upper bound of the tread softening s of a ``.tir`` fit.
+TIR_SOFTENING_START = 1.0
+TIR_SOFTENING_MAX = 5.0
 
 
 def tir_start(path: str | Path, base: Tire) -> Tire:
     """Start of a ``.tir`` fit: ``base``'s flexible ring scaled to the file's size —
     belt width b = 0.75 WIDTH (:data:`tirering.tir.WIDTH_RANGE`; the stiffnesses per
     unit length scaled with it), p0 = NOMPRES, R + h0 = UNLOADED_RADIUS with h0 scaled
-    with the radius — and the file's
+    with the radius, tread softening :data:`TIR_SOFTENING_START` — and the file's
     rigid ring, with R_c = RIM_RADIUS where the file gives it. A file lacking a key the
     fit needs is refused naming every missing key (:func:`tirering.tir.require_keys`)."""
     sections = read_tir(path)
@@ -911,6 +924,7 @@ def tir_start(path: str | Path, base: Tire) -> Tire:
         p0=p0,
         R=r0 - h0,
         h0=h0,
+        tread_softening=TIR_SOFTENING_START,
         name=f"{Path(path).name} (ring fitted from {base.name})",
         metadata=meta,
         **changes,
@@ -928,7 +942,7 @@ def _fit_tir(path: str, base: Tire, progress: bool | None) -> FitResult:
     start = tir_start(path, base)
     width = float(tir_value(read_tir(path), "WIDTH", "DIMENSION"))
     low, _, high = WIDTH_RANGE
-    bounds = {"b": (low * width, high * width)}
+    bounds = {"b": (low * width, high * width), "tread_softening": (0.0, TIR_SOFTENING_MAX)}
     result = run_fit(mf61_targets(path), start, TIR_FREE, progress=progress, bounds=bounds)
     r = result.residuals
     summary: dict[str, Any] = {

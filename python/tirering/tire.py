@@ -110,12 +110,13 @@ class Tire:
 
         ``fit=True``: the rigid-ring group from the file; p0 = NOMPRES,
         R + h0 = UNLOADED_RADIUS, R_c = RIM_RADIUS; the flexible ring of ``base``
-        (default: the paper's tire), scaled to that size, with the belt width b and the
-        tread softening fitted to the file's MF 6.1 load-deflection curve, vertical
-        stiffness, contact length and rolling radius at 0.5, 1 and 1.5 FNOMIN.
-        ``metadata["fit"]`` says what was fitted and how well; :func:`tirering.fit.fit_tir` returns the whole
-        :class:`~tirering.fit.FitResult` (residual and identifiability tables). Cached
-        per file and modification time.
+        (default: the paper's tire), scaled to that size, with the belt width b fitted
+        with it to the file's MF 6.1 load-deflection curve, vertical stiffness,
+        contact length and rolling radius at 0.5, 1 and 1.5 FNOMIN (SPEC §11).
+        ``metadata["fit"]`` says what was fitted and how well;
+        :func:`tirering.fit.fit_tir` returns the whole :class:`~tirering.fit.FitResult`
+        (residual and identifiability tables). Done by the fitter :mod:`tirering.fit`
+        installs; cached per file and modification time.
 
         ``fit=False``: the rigid-ring group from the file on the flexible ring of
         ``base``, untouched. UNLOADED_RADIUS, WIDTH, NOMPRES, FNOMIN and

@@ -394,8 +394,25 @@ impl<'a> ContactProblem<'a> {
                     }
                 }
             }
-            let u_new = self.displacements(&nodes, &q);
-            let du = max_change(&u_new, &state.u, r).max(dg_max);
+            let mut u_new = self.displacements(&nodes, &q);
+            let mut du = max_change(&u_new, &state.u, r).max(dg_max);
+            let limit = self.tread.step_limit();
+            if du > limit {
+                // a softening law's Newton step from far overshoots: damp it
+                let lambda = limit / du;
+                for (ig, &g) in globals.iter().enumerate() {
+                    let back = (1.0 - lambda) * sol[3 * na + ig];
+                    match g {
+                        Global::Distance => road.distance -= back,
+                        Global::EffectiveRadius => road.effective_radius -= back,
+                        Global::TipShift => road.shift.arc -= back,
+                    }
+                }
+                for (un, uo) in u_new.iter_mut().zip(&state.u) {
+                    *un = uo + (*un - uo) * lambda;
+                }
+                du = limit;
+            }
             state.u = u_new;
             if !du.is_finite() {
                 *cache = None;

@@ -379,8 +379,16 @@ impl<'a> ContactProblem<'a> {
                         .collect()
                 }
             };
-            let u_new = self.displacements(&nodes, &q);
-            let du = max_change(&u_new, &state.u, r);
+            let mut u_new = self.displacements(&nodes, &q);
+            let mut du = max_change(&u_new, &state.u, r);
+            let limit = self.tread.step_limit();
+            if du > limit && du <= DIVERGED {
+                // a softening law's Newton step from far overshoots: damp it
+                for (un, uo) in u_new.iter_mut().zip(&state.u) {
+                    *un = uo + (*un - uo) * (limit / du);
+                }
+                du = limit;
+            }
             if du.is_nan() || du > DIVERGED {
                 // Diverged (plain substitution): no contact state moves by metres. Stop
                 // with a finite residual: this change, or at least DIVERGED once the

@@ -22,6 +22,18 @@ pub struct Tread {
 }
 
 impl Tread {
+    /// Largest change of the ring state one Newton step of the contact solvers may
+    /// make (m): a quarter of the softening length 1/sigma = h0 / s for a softening law, whose
+    /// linearisation far from the solution overshoots (a concave law's tangent has a
+    /// positive intercept); unlimited (infinite) for the linear law.
+    pub fn step_limit(&self) -> f64 {
+        if self.softening == 0.0 {
+            f64::INFINITY
+        } else {
+            0.25 / self.softening
+        }
+    }
+
     /// A uniform tread (thickness h0, stiffness k'_E, k'_G) on `grid`.
     pub fn uniform(tire: &Tire, grid: &Grid, moment: bool) -> Tread {
         let ds = tire.r * grid.dphi;
