@@ -93,8 +93,14 @@ def test_mf61_whole_tire_geometry(mf61_fit):
     t = mf61_fit.tire
     sections = read_tir(SHARED)
     assert t.R + t.h0 == pytest.approx(sections["DIMENSION"]["UNLOADED_RADIUS"], rel=1e-15)
-    assert t.b == sections["DIMENSION"]["WIDTH"]
+    width = sections["DIMENSION"]["WIDTH"]
+    assert 0.5 * width <= t.b <= width  # the belt width, fitted (SPEC §11)
+    start = mf61_fit.start
+    assert start.b == pytest.approx(0.75 * width, rel=1e-15)
+    assert t.rho * t.b * t.h == pytest.approx(start.rho * start.b * start.h, rel=1e-12)
     assert t.p0 == sections["OPERATING_CONDITIONS"]["NOMPRES"]
+    assert t.R_c == sections["DIMENSION"]["RIM_RADIUS"]
+    assert "b" in mf61_fit.free
     rigid = tr.Tire.from_tir(SHARED, fit=False)
     for f in ("m_b", "I_b", "k_bx", "k_bz", "k_bt", "zeta_bx", "zeta_bz", "zeta_bt"):
         assert getattr(t, f) == getattr(rigid, f), f
@@ -120,11 +126,20 @@ def test_mf61_fit_says_what_it_fitted(mf61_fit):
     assert set(res.quantity) == {
         "free_radius",
         "deflection",
+        "ring_deflection",
         "vertical_stiffness",
         "contact_length",
         "effective_radius",
     }
-    assert res.within_tolerance.dtype == bool and res.tolerance.notna().sum() == len(res) - 1
+    assert res.within_tolerance.dtype == bool and res.tolerance.notna().all()
+    # the free radius is held exactly: its row is within its (rounding) tolerance
+    assert bool(res.set_index("label").within_tolerance["free_radius"])
+    # report() opens with the count of rows out of tolerance, naming them
+    first = mf61_fit.report().splitlines()[0]
+    out = mf61_fit.out_of_tolerance
+    assert first.startswith(f"{len(out)} of {len(res)} rows out of tolerance")
+    assert all(label in first for label in out)
+    assert set(out) == set(res.label[~res.within_tolerance])
     for label in res.label:
         assert summary["rel_error"][label] == pytest.approx(
             float(res.set_index("label").rel_error[label]), abs=0
@@ -157,6 +172,11 @@ def test_mf52_file_without_belt_data_names_the_key(tmp_path):
         with pytest.raises(tr.ParameterError) as info:
             tr.Tire.from_tir(path, fit=fit)
         assert info.value.parameter == "BELT_MASS"
+        # every missing key at once, and the way round
+        missing = ("BELT_MASS", "BELT_IYY", "FREQ_LONG", "FREQ_WINDUP", "DAMP_LONG")
+        assert info.value.missing == missing
+        assert all(key in info.value.allowed for key in missing)
+        assert "fit=False" in info.value.allowed and "add" in info.value.allowed
 
 
 @pytest.mark.parametrize("key", ["VERTICAL_STIFFNESS", "FNOMIN", "UNLOADED_RADIUS", "WIDTH"])
@@ -166,6 +186,17 @@ def test_missing_vertical_data_names_the_key(tmp_path, key):
     with pytest.raises(tr.ParameterError) as info:
         tr.Tire.from_tir(path)
     assert info.value.parameter == key
+
+
+def test_missing_fit_keys_are_named_at_once_with_the_way_round(tmp_path):
+    path = tmp_path / "no_keys.tir"
+    path.write_text(_without(SHARED.read_text(), {"FNOMIN", "VERTICAL_STIFFNESS", "WIDTH"}))
+    with pytest.raises(tr.ParameterError) as info:
+        tr.Tire.from_tir(path)
+    assert info.value.missing == ("WIDTH", "FNOMIN", "VERTICAL_STIFFNESS")
+    assert "fit=False" in info.value.allowed
+    # the way round works: the rigid ring needs none of them
+    assert tr.Tire.from_tir(path, fit=False).m_b == 7.0
 
 
 def test_mf61_targets_follow_the_formulas():
@@ -276,7 +307,8 @@ def test_other_size_whole_tire_meets_mf61_at_fnomin(other_size_fit):
     t = other_size_fit.tire
     s = read_tir(OTHER_SIZE)
     assert t.R + t.h0 == pytest.approx(s["DIMENSION"]["UNLOADED_RADIUS"], rel=1e-15)
-    assert t.b == s["DIMENSION"]["WIDTH"] and t.p0 == s["OPERATING_CONDITIONS"]["NOMPRES"]
+    assert 0.5 * s["DIMENSION"]["WIDTH"] <= t.b <= s["DIMENSION"]["WIDTH"]
+    assert t.p0 == s["OPERATING_CONDITIONS"]["NOMPRES"]
     assert t.m_b == s["INERTIA"]["BELT_MASS"] and t.I_b == s["INERTIA"]["BELT_IYY"]
     assert t.k_bz == pytest.approx(t.m_b * (2 * math.pi * s["STRUCTURAL"]["FREQ_LONG"]) ** 2)
     mf = _mf61(OTHER_SIZE)

@@ -17,9 +17,23 @@ pub struct Tread {
     pub k_t: Vec<f64>,
     /// Apply the tread moment on the ring.
     pub moment: bool,
+    /// Softening of the normal law, sigma = `tread_softening` / h0 (1/m; 0: linear).
+    pub softening: f64,
 }
 
 impl Tread {
+    /// Largest change of the ring state one Newton step of the contact solvers may
+    /// make (m): a quarter of the softening length 1/sigma = h0 / s for a softening law, whose
+    /// linearisation far from the solution overshoots (a concave law's tangent has a
+    /// positive intercept); unlimited (infinite) for the linear law.
+    pub fn step_limit(&self) -> f64 {
+        if self.softening == 0.0 {
+            f64::INFINITY
+        } else {
+            0.25 / self.softening
+        }
+    }
+
     /// A uniform tread (thickness h0, stiffness k'_E, k'_G) on `grid`.
     pub fn uniform(tire: &Tire, grid: &Grid, moment: bool) -> Tread {
         let ds = tire.r * grid.dphi;
@@ -28,6 +42,7 @@ impl Tread {
             k_n: vec![tire.k_tread_n * ds; grid.len],
             k_t: vec![tire.k_tread_t * ds; grid.len],
             moment,
+            softening: tire.tread_softening / tire.h0,
         }
     }
 }
@@ -232,6 +247,23 @@ pub struct TreadSpring {
     pub h_local: f64,
     /// Apply the tread moment on the ring.
     pub moment: bool,
+    /// Softening of the normal law sigma (1/m; 0: linear), see [`normal_law`].
+    pub softening: f64,
+}
+
+/// The normal tread law of one node: `(F_n, dF_n/du_s)` for the gap `g = u_s - h_local`
+/// (< 0 in compression, c = -g). Linear, `F_n = k_n g`, when `softening` sigma is 0
+/// (SPEC §4); otherwise softening with compression (docs/model.md, "Tread softening"):
+/// `F_n = k_n g / (1 + sigma c)`, `dF_n/du_s = k_n / (1 + sigma c)^2` — the initial
+/// stiffness k_n, tending to the line load `k_n / sigma` at large compression; for
+/// `g > 0` (a node held in the set while clear of the road) linear, C1 at g = 0.
+#[inline]
+pub fn normal_law(k_n: f64, gap: f64, softening: f64) -> (f64, f64) {
+    if softening == 0.0 || gap >= 0.0 {
+        return (k_n * gap, k_n);
+    }
+    let d = 1.0 - softening * gap;
+    (k_n * gap / d, k_n / (d * d))
 }
 
 /// Forces of an active node and their Jacobian (SPEC §4).
@@ -247,7 +279,8 @@ pub fn node_forces(
     node_forces_at(phi.sin_cos(), x_tip, depth, radius, u, spring, true)
 }
 
-/// The tread law at one node: spring forces `F_n = k_n (u_s - h_local)`,
+/// The tread law at one node: spring forces `F_n` of [`normal_law`] (`k_n (u_s - h_local)`
+/// for the linear law),
 /// `F_t = k_t v_s`, on the ring `F_u = F_n cos beta - F_t sin beta`,
 /// `F_v = F_n sin beta + F_t cos beta` and the tread moment `M = u_s F_t - v_s F_n`.
 #[derive(Debug, Clone, Copy)]
@@ -255,6 +288,8 @@ struct Law {
     us: f64,
     vs: f64,
     f_n: f64,
+    /// dF_n/du_s ([`normal_law`]; k_n for the linear law).
+    k_n: f64,
     f_t: f64,
     k_t: f64,
     /// (sin beta, cos beta) of the cross-section rotation.
@@ -267,10 +302,12 @@ type LawDerivative = (f64, f64, f64, f64);
 
 impl Law {
     fn new(us: f64, vs: f64, spring: &TreadSpring, sin_cos_beta: (f64, f64)) -> Law {
+        let (f_n, k_n) = normal_law(spring.k_n, us - spring.h_local, spring.softening);
         Law {
             us,
             vs,
-            f_n: spring.k_n * (us - spring.h_local),
+            f_n,
+            k_n,
             f_t: spring.k_t * vs,
             k_t: spring.k_t,
             sin_cos_beta,
@@ -340,7 +377,7 @@ pub fn node_forces_at(
     let (dus, dvs) = ring_slopes(sin_cos_beta, us, vs);
     let mut jac = Matrix3::zeros();
     for c in (0..3).filter(|_| jacobian) {
-        let (dfu, dfv, _, dm) = law.derivative(dus[c], dvs[c], spring.k_n * dus[c], c == 2);
+        let (dfu, dfv, _, dm) = law.derivative(dus[c], dvs[c], law.k_n * dus[c], c == 2);
         jac[(0, c)] = dfu / radius;
         jac[(1, c)] = dfv / radius;
         jac[(2, c)] = dm / (radius * radius);
@@ -404,7 +441,7 @@ pub fn node_linearisation(
     let sin_cos_beta = u[2].sin_cos();
     let law = Law::new(f.u_s, f.v_s, spring, sin_cos_beta);
     let (us, vs, f_n, f_t) = (f.u_s, f.v_s, f.f_n, f.f_t);
-    let k_n = spring.k_n;
+    let k_n = law.k_n;
     let (ring_us, ring_vs) = ring_slopes(sin_cos_beta, us, vs);
     let dus = [ring_us[0], ring_us[1], ring_us[2], ce, se, 0.0, 0.0];
     let dvs = [ring_vs[0], ring_vs[1], ring_vs[2], -se, ce, 0.0, 0.0];
@@ -542,6 +579,78 @@ mod tests {
             let s = road.effective_radius * phi + shift.arc;
             assert!((angle - s / 0.4267).abs() < 1e-14, "angle {angle}");
         }
+    }
+
+    /// A compressed node of the softening law: its Jacobian is the central difference
+    /// of its forces, its linearisation's d/d(h_local) and d/d(depth) those of its
+    /// generalised force, and the law's tangent that of the force.
+    #[test]
+    fn softening_law_jacobian_is_the_derivative_of_its_forces() {
+        for softening in [0.0, 40.0, 400.0] {
+            let spring = TreadSpring {
+                k_n: 5e4,
+                k_t: 6e4,
+                h_local: 0.0125,
+                moment: true,
+                softening,
+            };
+            let (phi, x_tip, depth, radius) = (0.05, 0.0165, 0.318, 0.32);
+            let u = Vector3::new(-3e-3, 1e-4, 2e-3);
+            let f = node_forces(phi, x_tip, depth, radius, &u, &spring);
+            assert!(f.u_s < spring.h_local, "compressed");
+            let h = 1e-8;
+            for c in 0..3 {
+                let mut up = u;
+                let mut dn = u;
+                up[c] += h;
+                dn[c] -= h;
+                let qp = node_forces(phi, x_tip, depth, radius, &up, &spring).q;
+                let qm = node_forces(phi, x_tip, depth, radius, &dn, &spring).q;
+                let fd = (qp - qm) / (2.0 * h);
+                let scale = f.jac.column(c).amax().max(1e-3);
+                for r in 0..3 {
+                    assert!(
+                        (fd[r] - f.jac[(r, c)]).abs() < 1e-5 * scale,
+                        "{softening} {r} {c}"
+                    );
+                }
+            }
+            let lin = node_linearisation(phi, phi.sin_cos(), x_tip, depth, radius, &u, &spring);
+            let thicker = TreadSpring {
+                h_local: spring.h_local + h,
+                ..spring
+            };
+            let thinner = TreadSpring {
+                h_local: spring.h_local - h,
+                ..spring
+            };
+            let fd = (node_forces(phi, x_tip, depth, radius, &u, &thicker).q
+                - node_forces(phi, x_tip, depth, radius, &u, &thinner).q)
+                / (2.0 * h);
+            let deeper = (node_forces(phi, x_tip, depth + h, radius, &u, &spring).q
+                - node_forces(phi, x_tip, depth - h, radius, &u, &spring).q)
+                / (2.0 * h);
+            for r in 0..3 {
+                let scale = lin.d_q.column(IN_H).amax();
+                assert!(
+                    (fd[r] - lin.d_q[(r, IN_H)]).abs() < 1e-5 * scale,
+                    "h {softening} {r}"
+                );
+                let scale = lin.d_q.column(IN_D).amax();
+                assert!(
+                    (deeper[r] - lin.d_q[(r, IN_D)]).abs() < 1e-5 * scale,
+                    "d {softening}"
+                );
+            }
+            let g = f.u_s - spring.h_local;
+            let (_, k) = normal_law(spring.k_n, g, softening);
+            let fd = (normal_law(spring.k_n, g + 1e-9, softening).0
+                - normal_law(spring.k_n, g - 1e-9, softening).0)
+                / 2e-9;
+            assert!((fd - k).abs() < 1e-6 * k);
+        }
+        // the default law is the linear one, bit for bit
+        assert_eq!(normal_law(5e4, -3e-3, 0.0), (5e4 * -3e-3, 5e4));
     }
 
     #[test]

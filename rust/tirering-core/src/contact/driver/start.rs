@@ -104,6 +104,7 @@ fn coarse_solution(
         k_n: nearest.iter().map(|&j| tread.k_n[j] * scale).collect(),
         k_t: nearest.iter().map(|&j| tread.k_t[j] * scale).collect(),
         moment: tread.moment,
+        softening: tread.softening,
     };
     let start = coarse_solution(
         tire,
