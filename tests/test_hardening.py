@@ -162,9 +162,9 @@ def test_monte_carlo_failures_keep_the_structured_error(tire):
         "tire_scatter": [("k_bz", ("constant", -2.0, 0.0))],
     }
     d = _tirering.montecarlo_batch(tire, 4000.0, [20.0], study, 1, 0, 2)
-    assert d["error_kind[0]"] == ["InvalidParameter", "InvalidParameter"]
-    assert d["error_parameter[0]"] == ["k_bz", "k_bz"]
-    assert all("k_bz" in m for m in d["error[0]"])
+    assert d.error_kind[0] == ["InvalidParameter", "InvalidParameter"]
+    assert d.error_parameter[0] == ["k_bz", "k_bz"]
+    assert all(m is not None and "k_bz" in m for m in d.error[0])
 
 
 _CHILD = textwrap.dedent(

@@ -24,7 +24,13 @@ PYCLASSES = [
     _tirering.StaticSetup,
     _tirering.Simulation,
     _tirering.LinearResponse,
+    _tirering.StaticPoint,
+    _tirering.ModalTable,
+    _tirering.WaveTable,
+    _tirering.MonteCarloBatch,
 ]
+#: Integer arrays among the getters (mode numbers, sample indices, active flags).
+_NOT_FLOAT = {"active", "n", "index"}
 
 
 def test_stubs_match_the_compiled_module():
@@ -49,6 +55,12 @@ def _instances(tire):
         "StaticSetup": setup,
         "Simulation": sim,
         "LinearResponse": _tirering.linear_response(tire, 4000.0, 20.0, case),
+        "StaticPoint": _tirering.static_points(tire, [4000.0], [20.0])[0],
+        "ModalTable": _tirering.modal_coefficients(tire, 5, 0.0),
+        "WaveTable": _tirering.wave_frequencies(tire, 5, 0.0),
+        "MonteCarloBatch": _tirering.montecarlo_batch(
+            tire, 4000.0, [10.0, 20.0], {"unbalance_mass": ("uniform", 0.0, 0.02)}, 1, 0, 3
+        ),
     }
 
 
@@ -61,7 +73,7 @@ def test_pyclasses_are_frozen_and_typed(tire):
         assert getters, name
         for key in getters:
             value = getattr(obj, key)
-            if isinstance(value, np.ndarray) and key != "active":
+            if isinstance(value, np.ndarray) and key not in _NOT_FLOAT:
                 assert value.dtype == np.float64, (name, key)
             with pytest.raises(AttributeError):
                 setattr(obj, key, value)
@@ -130,3 +142,31 @@ def test_a_failed_case_is_its_exception_in_place(tire):
     assert isinstance(runs[0], tr.ParameterError)
     assert runs[0].parameter.startswith("unbalance")
     assert isinstance(runs[1], _tirering.Simulation)
+
+
+def test_static_point_is_the_setup_at_that_point(tire):
+    """A StaticPoint holds the coupled static state that rolling_setup computes for the
+    same load and speed (the fit's targets and static_state agree)."""
+    p = _tirering.static_points(tire, [3000.0, 5000.0], [0.0, 25.0])[1]
+    s = _tirering.rolling_setup(tire, 5000.0, 25.0)
+    assert (p.load, p.speed) == (5000.0, 25.0)
+    for key in ("loaded_radius", "effective_radius", "contact_length"):
+        assert getattr(p, key) == pytest.approx(getattr(s, key), rel=1e-12, abs=0.0)
+    assert s.coupled_frequencies_hz is not None
+    np.testing.assert_allclose(p.coupled_frequencies_hz, s.coupled_frequencies_hz, rtol=1e-12)
+    assert np.all(np.diff(p.coupled_frequencies_hz) > 0)
+
+
+def test_monte_carlo_batch_has_one_entry_per_speed(tire):
+    """Per-speed fields are lists over the speeds of (samples x orders) arrays, and each
+    harmonic's peak-to-peak 2 A_k is at most twice the same sample's overall range
+    (|A_k| <= 2 max |f - c| with c the mid-range, so 2 A_k <= 2 (max - min))."""
+    study = {"unbalance_mass": ("uniform", 0.005, 0.02)}
+    b = _tirering.montecarlo_batch(tire, 4000.0, [10.0, 20.0, 30.0], study, 3, 2, 6)
+    assert list(b.index) == [2, 3, 4, 5] and b.inputs.shape == (4, len(b.input_names))
+    for field in ("fz_pp", "fx_pp", "fz_total_pp", "fx_total_pp", "error", "error_kind"):
+        assert len(getattr(b, field)) == 3, field
+    for s in range(3):
+        assert b.fz_pp[s].shape == (4, 10) and b.error[s] == [None] * 4
+        assert np.all(np.isfinite(b.fz_pp[s])) and np.all(b.fz_total_pp[s] > 0)
+        assert np.all(b.fz_pp[s].max(axis=1) <= 2 * b.fz_total_pp[s] * (1 + 1e-12))

@@ -285,18 +285,18 @@ class _Model:
             )
             for key, s in zip(self.coupled, points, strict=True):
                 coupled[key] = {
-                    "deflection": tire.R + tire.h0 - float(s["loaded_radius"]),
-                    "vertical_stiffness": float(s["tangent_vertical_stiffness"]),
-                    "contact_length": float(s["contact_length"]),
-                    "effective_radius": float(s["effective_radius"]),
-                    "freqs": np.asarray(s["coupled_frequencies_hz"], dtype=float),
+                    "deflection": tire.R + tire.h0 - float(s.loaded_radius),
+                    "vertical_stiffness": float(s.tangent_vertical_stiffness),
+                    "contact_length": float(s.contact_length),
+                    "effective_radius": float(s.effective_radius),
+                    "freqs": np.asarray(s.coupled_frequencies_hz, dtype=float),
                 }
         ring = {
             key: self._ring(tire, key[0], key[1], key in self.ring_tangent) for key in self.ring
         }
         freqs = None
         if self.n_max >= 0:
-            freqs = _tirering.wave_frequencies(tire, self.n_max, 0.0)["rot_fwd"] / (2 * math.pi)
+            freqs = _tirering.wave_frequencies(tire, self.n_max, 0.0).rot_fwd / (2 * math.pi)
         out = np.empty(len(self.rows))
         for i, (q, load, speed, n) in enumerate(self.rows):
             if q == "free_radius":

@@ -33,7 +33,7 @@ def modal_coefficients(tire: Tire, n_max: int = 10, omega: float = 0.0) -> pd.Da
     d = _tirering.modal_coefficients(
         units.tire(tire), _modes("n_max", n_max, 0), _check_omega(omega, tire)
     )
-    return pd.DataFrame({k: d[k] for k in ("n", "m", "g", "c", "k")})
+    return pd.DataFrame({k: getattr(d, k) for k in ("n", "m", "g", "c", "k")})
 
 
 def natural_frequencies(tire: Tire, n_max: int = 6, omega: float = 0.0) -> pd.DataFrame:
@@ -52,11 +52,11 @@ def natural_frequencies(tire: Tire, n_max: int = 6, omega: float = 0.0) -> pd.Da
     two_pi = 2.0 * np.pi
     return pd.DataFrame(
         {
-            "n": d["n"],
-            "f_rot_fwd": d["rot_fwd"] / two_pi,
-            "f_rot_bwd": d["rot_bwd"] / two_pi,
-            "f_fix_fwd": d["fix_fwd"] / two_pi,
-            "f_fix_bwd": d["fix_bwd"] / two_pi,
+            "n": d.n,
+            "f_rot_fwd": d.rot_fwd / two_pi,
+            "f_rot_bwd": d.rot_bwd / two_pi,
+            "f_fix_fwd": d.fix_fwd / two_pi,
+            "f_fix_bwd": d.fix_bwd / two_pi,
         }
     )
 

@@ -51,18 +51,18 @@ def evaluate_chunk(
         drum_radius=study.drum_radius,
         direction=study.direction,
     )
-    names = d["input_names"]
-    inputs = pd.DataFrame(d["inputs"], columns=names)
+    names = d.input_names
+    inputs = pd.DataFrame(d.inputs, columns=names)
     frames = []
     for s, v in enumerate(study.speeds_kmh):
-        f = pd.DataFrame({"sample": d["index"].astype(np.int64), "speed_kmh": v})
+        f = pd.DataFrame({"sample": d.index.astype(np.int64), "speed_kmh": v})
         f = pd.concat([f, inputs], axis=1)
         for kind in OUTPUT_KINDS:
-            h = d[f"{kind}_pp[{s}]"]
+            h = getattr(d, f"{kind}_pp")[s]
             for k in range(study.n_harmonics):
                 f[f"{kind}_h{k + 1}_pp"] = h[:, k]
-            f[f"{kind}_pp"] = d[f"{kind}_total_pp[{s}]"]
-        err = d[f"error[{s}]"]
+            f[f"{kind}_pp"] = getattr(d, f"{kind}_total_pp")[s]
+        err = d.error[s]
         f["ok"] = [e is None for e in err]
         f["error"] = [e or "" for e in err]
         frames.append(f)

@@ -1,75 +1,17 @@
-//! Conversion helpers shared by the binding files: small result dicts of numpy
-//! arrays and scalars, dense matrices, and the keyword options
+//! Conversion helpers shared by the binding files: dense matrices, and the keyword options
 //! (`**options`) every solver call takes, read into the core's option structs so
 //! that their defaults are written once, in the core (`ContactOptions::default()`,
 //! `RollingOptions::default()`), and exported as `CONTACT_DEFAULTS` /
 //! `ROLLING_DEFAULTS`. No physics here.
 
 use nalgebra::Matrix3;
-use numpy::{Element, IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use tirering_core::contact::{ContactOptions, Method};
 use tirering_core::machine::Direction;
 use tirering_core::rolling::{RollingOptions, Start};
-
-/// A result dict under construction: `Out::new(py).array("phi", v)?.scalar("fz", x)?`.
-pub struct Out<'py> {
-    py: Python<'py>,
-    dict: Bound<'py, PyDict>,
-}
-
-impl<'py> Out<'py> {
-    /// An empty dict.
-    pub fn new(py: Python<'py>) -> Self {
-        Out {
-            py,
-            dict: PyDict::new(py),
-        }
-    }
-
-    /// Any value Python can take (scalars, strings, lists, arrays).
-    pub fn set<V: IntoPyObject<'py>>(&self, key: &str, value: V) -> PyResult<&Self> {
-        self.dict.set_item(key, value)?;
-        Ok(self)
-    }
-
-    /// Several float scalars.
-    pub fn scalars(&self, items: &[(&str, f64)]) -> PyResult<&Self> {
-        for (k, v) in items {
-            self.dict.set_item(*k, *v)?;
-        }
-        Ok(self)
-    }
-
-    /// A vector as a 1-D numpy array.
-    pub fn array<T: Element>(&self, key: &str, v: Vec<T>) -> PyResult<&Self> {
-        self.dict.set_item(key, v.into_pyarray(self.py))?;
-        Ok(self)
-    }
-
-    /// One field of every row as a 1-D numpy array.
-    pub fn column<R, T: Element>(
-        &self,
-        key: &str,
-        rows: &[R],
-        f: impl Fn(&R) -> T,
-    ) -> PyResult<&Self> {
-        self.array(key, rows.iter().map(f).collect())
-    }
-
-    /// A dense row-major matrix of `ncols` columns (any number of rows, also none).
-    pub fn matrix(&self, key: &str, rows: &[Vec<f64>], ncols: usize) -> PyResult<&Self> {
-        self.dict.set_item(key, matrix(self.py, rows, ncols)?)?;
-        Ok(self)
-    }
-
-    /// The finished dict.
-    pub fn into_dict(self) -> Bound<'py, PyDict> {
-        self.dict
-    }
-}
 
 /// A row-major `rows.len() x ncols` numpy matrix.
 pub fn matrix<'py>(

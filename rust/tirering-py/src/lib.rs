@@ -37,6 +37,10 @@ fn _tirering(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::StaticSetup>()?;
     m.add_class::<results::Simulation>()?;
     m.add_class::<results::LinearResponse>()?;
+    m.add_class::<results::StaticPoint>()?;
+    m.add_class::<results::ModalTable>()?;
+    m.add_class::<results::WaveTable>()?;
+    m.add_class::<results::MonteCarloBatch>()?;
     m.add_function(wrap_pyfunction!(tire::validate_tire, m)?)?;
     m.add_function(wrap_pyfunction!(tire::paper_tire, m)?)?;
     m.add_function(wrap_pyfunction!(modal::modal_coefficients, m)?)?;

@@ -5,8 +5,9 @@ use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{Options, Out, detached, matrix, matrix3};
+use crate::convert::{Options, detached, matrix, matrix3};
 use crate::error::IntoPyResult;
+use crate::results::{ModalTable, WaveTable};
 use crate::tire::tire_from_py;
 use tirering_core::flexibility::{Grid, Kernel, modal_block as core_modal_block};
 use tirering_core::modal;
@@ -14,42 +15,30 @@ use tirering_core::modal;
 /// Modal coefficients m_n, g_n, c_n, k_n for n = 0..=n_max at spin speed omega (rad/s).
 #[pyfunction]
 #[pyo3(signature = (tire, n_max, omega))]
-pub fn modal_coefficients<'py>(
-    py: Python<'py>,
-    tire: &Bound<'py, PyAny>,
+pub fn modal_coefficients(
+    py: Python<'_>,
+    tire: &Bound<'_, PyAny>,
     n_max: usize,
     omega: f64,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<ModalTable> {
     let t = tire_from_py(tire)?;
     let rows = modal::coefficient_table(&t, n_max, omega).py()?;
-    let out = Out::new(py);
-    out.array("n", (0..=n_max).map(|n| n as i64).collect())?
-        .column("m", &rows, |c| c.m)?
-        .column("g", &rows, |c| c.g)?
-        .column("c", &rows, |c| c.c)?
-        .column("k", &rows, |c| c.k)?;
-    Ok(out.into_dict())
+    Ok(ModalTable::from_core(py, &rows))
 }
 
-/// Free-wave angular frequencies (rad/s) for n = 0..=n_max: keys n, rot_fwd, rot_bwd,
+/// Free-wave angular frequencies (rad/s) for n = 0..=n_max: n, rot_fwd, rot_bwd,
 /// fix_fwd, fix_bwd.
 #[pyfunction]
 #[pyo3(signature = (tire, n_max, omega))]
-pub fn wave_frequencies<'py>(
-    py: Python<'py>,
-    tire: &Bound<'py, PyAny>,
+pub fn wave_frequencies(
+    py: Python<'_>,
+    tire: &Bound<'_, PyAny>,
     n_max: usize,
     omega: f64,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<WaveTable> {
     let t = tire_from_py(tire)?;
     let rows = modal::wave_table(&t, n_max, omega).py()?;
-    let out = Out::new(py);
-    out.column("n", &rows, |w| w.n as i64)?
-        .column("rot_fwd", &rows, |w| w.rot_fwd)?
-        .column("rot_bwd", &rows, |w| w.rot_bwd)?
-        .column("fix_fwd", &rows, |w| w.fix_fwd)?
-        .column("fix_bwd", &rows, |w| w.fix_bwd)?;
-    Ok(out.into_dict())
+    Ok(WaveTable::from_core(py, &rows))
 }
 
 /// The 3x3 flexibility block T(delta) by the direct modal sum over n_min..=n_max.

@@ -4,9 +4,10 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Options, Out, detached};
+use crate::convert::{Options, detached};
 use crate::error::{IntoPyResult, to_pyerr};
 use crate::linear::linear_models;
+use crate::results::MonteCarloBatch;
 use crate::tire::tire_from_py;
 use tirering_core::Error;
 use tirering_core::linear::Expansion;
@@ -83,9 +84,9 @@ fn study_from(d: &Bound<'_, PyDict>) -> PyResult<Study> {
 /// One Monte-Carlo batch: samples `start..stop` of `study` (a dict of distribution
 /// tuples) under `seed`, evaluated with the linearised model at each speed (m/s).
 /// Runs in a rayon pool of `threads` threads (default: all cores), GIL released.
-/// Returns a dict: index, inputs (n x m), input_names, and per speed s the arrays
+/// Returns a `MonteCarloBatch`: index, inputs (n x m), input_names, and per speed s
 /// fz_pp[s], fx_pp[s] (n x K, harmonic peak-to-peak), fz_total_pp[s], fx_total_pp[s]
-/// (n), error[s] (list of str or None) and, for the failed samples, the structured
+/// (n), error[s] (str or None per sample) and, for the failed samples, the structured
 /// reason: error_kind[s] (core variant name) and error_parameter[s] (the parameter
 /// at fault, where there is one).
 /// `**options` are the contact keywords of `CONTACT_DEFAULTS` and `n_harmonics` of
@@ -106,7 +107,7 @@ pub fn montecarlo_batch<'py>(
     threads: Option<usize>,
     method: &str,
     options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<MonteCarloBatch> {
     let kw = Options::new(py, options)?;
     let opts = kw.contact()?;
     let n_harmonics = kw.n_harmonics()?;
@@ -194,43 +195,5 @@ pub fn montecarlo_batch<'py>(
         tirering_core::interrupt::check()?;
         Ok(out)
     })?;
-    let n = results.len();
-    let inputs: Vec<Vec<f64>> = results.iter().map(|r| r.inputs.clone()).collect();
-    let out = Out::new(py);
-    out.column("index", &results, |r| r.index)?
-        .matrix("inputs", &inputs, names.len())?
-        .set("input_names", names)?;
-    let k = n_harmonics;
-    for s in 0..speeds.len() {
-        let mut fz = vec![vec![f64::NAN; k]; n];
-        let mut fx = vec![vec![f64::NAN; k]; n];
-        let mut fzt = vec![f64::NAN; n];
-        let mut fxt = vec![f64::NAN; n];
-        let mut err: Vec<Option<String>> = vec![None; n];
-        let mut kind: Vec<Option<&str>> = vec![None; n];
-        let mut parameter: Vec<Option<String>> = vec![None; n];
-        for (i, r) in results.iter().enumerate() {
-            match &r.outputs[s] {
-                Ok(o) => {
-                    fz[i] = o.fz_pp.clone();
-                    fx[i] = o.fx_pp.clone();
-                    fzt[i] = o.fz_total_pp;
-                    fxt[i] = o.fx_total_pp;
-                }
-                Err(e) => {
-                    err[i] = Some(e.to_string());
-                    kind[i] = Some(e.kind());
-                    parameter[i] = e.parameter().map(str::to_string);
-                }
-            }
-        }
-        out.matrix(&format!("fz_pp[{s}]"), &fz, k)?
-            .matrix(&format!("fx_pp[{s}]"), &fx, k)?
-            .array(&format!("fz_total_pp[{s}]"), fzt)?
-            .array(&format!("fx_total_pp[{s}]"), fxt)?
-            .set(&format!("error[{s}]"), err)?
-            .set(&format!("error_kind[{s}]"), kind)?
-            .set(&format!("error_parameter[{s}]"), parameter)?;
-    }
-    Ok(out.into_dict())
+    MonteCarloBatch::from_core(py, names, &results, speeds.len(), n_harmonics)
 }

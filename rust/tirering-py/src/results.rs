@@ -11,11 +11,14 @@ use pyo3::prelude::*;
 
 use tirering_core::contact::ContactSolution as CoreContact;
 use tirering_core::linear::LinearResponse as CoreLinear;
+use tirering_core::modal::{ModalCoefficients, WaveFrequencies};
+use tirering_core::montecarlo::SampleResult;
 use tirering_core::nonuniformity::{Fourier, NonUniformity as CoreCase, Unbalance};
 use tirering_core::rolling::{Setup, Simulation as CoreSimulation};
+use tirering_core::static_sweep::StaticPoint as CorePoint;
 use tirering_core::uniformity::Harmonic;
 
-use crate::convert::matrix3;
+use crate::convert::{matrix, matrix3};
 
 /// A 1-D numpy array owned by a pyclass field.
 type Array<T> = Py<PyArray1<T>>;
@@ -348,5 +351,169 @@ impl LinearResponse {
             fx_harmonics: SignalHarmonics::new(py, &r.fx, pp_fx),
             my_harmonics: SignalHarmonics::new(py, &r.my, pp_my),
         }
+    }
+}
+
+/// A 2-D numpy array owned by a pyclass field.
+type Matrix = Py<PyArray2<f64>>;
+
+/// One coupled static state of a `static_points` call (the model side of a fit's
+/// spindle targets; core `static_sweep::StaticPoint`).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct StaticPoint {
+    /// N.
+    pub load: f64,
+    /// m/s.
+    pub speed: f64,
+    pub loaded_radius: f64,
+    pub effective_radius: f64,
+    pub contact_length: f64,
+    /// N/m.
+    pub tangent_vertical_stiffness: f64,
+    /// Coupled belt frequencies (Hz), ascending.
+    pub coupled_frequencies_hz: Array<f64>,
+}
+
+impl StaticPoint {
+    /// The pyclass of a core static point.
+    pub fn from_core(py: Python<'_>, p: &CorePoint) -> Self {
+        StaticPoint {
+            load: p.load,
+            speed: p.speed,
+            loaded_radius: p.loaded_radius,
+            effective_radius: p.effective_radius,
+            contact_length: p.contact_length,
+            tangent_vertical_stiffness: p.tangent_vertical_stiffness,
+            coupled_frequencies_hz: array(py, p.coupled_frequencies_hz.to_vec()),
+        }
+    }
+}
+
+/// Modal coefficients per unit circumferential length of modes n = 0..=n_max
+/// (`modal_coefficients`), one array entry per mode.
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct ModalTable {
+    pub n: Array<i64>,
+    pub m: Array<f64>,
+    pub g: Array<f64>,
+    pub c: Array<f64>,
+    pub k: Array<f64>,
+}
+
+impl ModalTable {
+    /// The pyclass of the core's coefficient rows (modes 0, 1, ... in order).
+    pub fn from_core(py: Python<'_>, rows: &[ModalCoefficients]) -> Self {
+        let col = |f: fn(&ModalCoefficients) -> f64| array(py, rows.iter().map(f).collect());
+        ModalTable {
+            n: array(py, (0..rows.len()).map(|n| n as i64).collect()),
+            m: col(|c| c.m),
+            g: col(|c| c.g),
+            c: col(|c| c.c),
+            k: col(|c| c.k),
+        }
+    }
+}
+
+/// Free-wave angular frequencies (rad/s) of modes n = 0..=n_max (`wave_frequencies`):
+/// rotating frame forward / backward and fixed frame forward / backward.
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct WaveTable {
+    pub n: Array<i64>,
+    pub rot_fwd: Array<f64>,
+    pub rot_bwd: Array<f64>,
+    pub fix_fwd: Array<f64>,
+    pub fix_bwd: Array<f64>,
+}
+
+impl WaveTable {
+    /// The pyclass of the core's wave rows.
+    pub fn from_core(py: Python<'_>, rows: &[WaveFrequencies]) -> Self {
+        let col = |f: fn(&WaveFrequencies) -> f64| array(py, rows.iter().map(f).collect());
+        WaveTable {
+            n: array(py, rows.iter().map(|w| w.n as i64).collect()),
+            rot_fwd: col(|w| w.rot_fwd),
+            rot_bwd: col(|w| w.rot_bwd),
+            fix_fwd: col(|w| w.fix_fwd),
+            fix_bwd: col(|w| w.fix_bwd),
+        }
+    }
+}
+
+/// One Monte-Carlo batch (`montecarlo_batch`): the sample indices, the drawn inputs
+/// (one row per sample, columns `input_names`) and, per speed (outer list), each
+/// sample's peak-to-peak harmonics (rows: samples, columns: orders 1..), overall
+/// peak-to-peak and, for a failed sample (NaN outputs), its error message, core
+/// error kind and parameter (None for a sample that succeeded).
+#[pyclass(frozen, get_all, module = "tirering._tirering")]
+pub struct MonteCarloBatch {
+    pub index: Array<u64>,
+    pub inputs: Matrix,
+    pub input_names: Vec<String>,
+    pub fz_pp: Vec<Matrix>,
+    pub fx_pp: Vec<Matrix>,
+    pub fz_total_pp: Vec<Array<f64>>,
+    pub fx_total_pp: Vec<Array<f64>>,
+    pub error: Vec<Vec<Option<String>>>,
+    pub error_kind: Vec<Vec<Option<String>>>,
+    pub error_parameter: Vec<Vec<Option<String>>>,
+}
+
+impl MonteCarloBatch {
+    /// The pyclass of the core's sample results at `n_speeds` speeds with
+    /// `n_harmonics` orders each.
+    pub fn from_core(
+        py: Python<'_>,
+        input_names: Vec<String>,
+        results: &[SampleResult],
+        n_speeds: usize,
+        n_harmonics: usize,
+    ) -> PyResult<Self> {
+        let n = results.len();
+        let inputs: Vec<Vec<f64>> = results.iter().map(|r| r.inputs.clone()).collect();
+        let mut b = MonteCarloBatch {
+            index: array(py, results.iter().map(|r| r.index).collect()),
+            inputs: matrix(py, &inputs, input_names.len())?.unbind(),
+            input_names,
+            fz_pp: Vec::new(),
+            fx_pp: Vec::new(),
+            fz_total_pp: Vec::new(),
+            fx_total_pp: Vec::new(),
+            error: Vec::new(),
+            error_kind: Vec::new(),
+            error_parameter: Vec::new(),
+        };
+        let k = n_harmonics;
+        for s in 0..n_speeds {
+            let mut fz = vec![vec![f64::NAN; k]; n];
+            let mut fx = vec![vec![f64::NAN; k]; n];
+            let mut fzt = vec![f64::NAN; n];
+            let mut fxt = vec![f64::NAN; n];
+            let mut err = vec![None; n];
+            let mut kind = vec![None; n];
+            let mut parameter = vec![None; n];
+            for (i, r) in results.iter().enumerate() {
+                match &r.outputs[s] {
+                    Ok(o) => {
+                        fz[i].clone_from(&o.fz_pp);
+                        fx[i].clone_from(&o.fx_pp);
+                        fzt[i] = o.fz_total_pp;
+                        fxt[i] = o.fx_total_pp;
+                    }
+                    Err(e) => {
+                        err[i] = Some(e.to_string());
+                        kind[i] = Some(e.kind().to_string());
+                        parameter[i] = e.parameter().map(str::to_string);
+                    }
+                }
+            }
+            b.fz_pp.push(matrix(py, &fz, k)?.unbind());
+            b.fx_pp.push(matrix(py, &fx, k)?.unbind());
+            b.fz_total_pp.push(array(py, fzt));
+            b.fx_total_pp.push(array(py, fxt));
+            b.error.push(err);
+            b.error_kind.push(kind);
+            b.error_parameter.push(parameter);
+        }
+        Ok(b)
     }
 }

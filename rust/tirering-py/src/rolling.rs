@@ -5,9 +5,9 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{Options, Out, detached};
+use crate::convert::{Options, detached};
 use crate::error::{self, IntoPyResult};
-use crate::results::{NonUniformity, Simulation, StaticSetup};
+use crate::results::{NonUniformity, Simulation, StaticPoint, StaticSetup};
 use crate::tire::tire_from_py;
 use tirering_core::nonuniformity::Fourier;
 use tirering_core::rolling::{self, Setup};
@@ -58,7 +58,7 @@ pub fn rolling_setup<'py>(
 
 /// Coupled static states of `tire` at every (`loads[i]` N, `speeds[i]` m/s), solved in
 /// parallel in one call with the GIL released (the model side of a fit's spindle
-/// targets). Returns one dict per point, in order: load, speed, loaded_radius,
+/// targets). Returns one `StaticPoint` per point, in order: load, speed, loaded_radius,
 /// effective_radius, contact_length, tangent_vertical_stiffness (N/m, as
 /// `rolling_setup`) and coupled_frequencies_hz (ascending). The first failing point
 /// raises. `**options` are the contact keywords of `CONTACT_DEFAULTS`.
@@ -70,7 +70,7 @@ pub fn static_points<'py>(
     loads: Vec<f64>,
     speeds: Vec<f64>,
     options: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyList>> {
+) -> PyResult<Vec<StaticPoint>> {
     let t = tire_from_py(tire)?;
     let kw = Options::new(py, options)?;
     let opts = kw.contact()?;
@@ -84,21 +84,7 @@ pub fn static_points<'py>(
     }
     let points: Vec<(f64, f64)> = loads.into_iter().zip(speeds).collect();
     let rows = detached(py, || static_sweep::static_points(&t, &points, &opts))?;
-    let out = PyList::empty(py);
-    for r in rows {
-        let d = Out::new(py);
-        d.scalars(&[
-            ("load", r.load),
-            ("speed", r.speed),
-            ("loaded_radius", r.loaded_radius),
-            ("effective_radius", r.effective_radius),
-            ("contact_length", r.contact_length),
-            ("tangent_vertical_stiffness", r.tangent_vertical_stiffness),
-        ])?
-        .array("coupled_frequencies_hz", r.coupled_frequencies_hz.to_vec())?;
-        out.append(d.into_dict())?;
-    }
-    Ok(out)
+    Ok(rows.iter().map(|r| StaticPoint::from_core(py, r)).collect())
 }
 
 /// Simulate non-uniformity cases on one coupled setup at `speed` (m/s), in parallel.
