@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import re
 import tomllib
 from collections.abc import Mapping
@@ -58,6 +59,16 @@ class Tire:
     zeta_bz: float
     zeta_bt: float
     R_c: float
+    k_tread_y: float = 1.0e7
+    k_by: float = 6.9 * (2 * math.pi * 41.5) ** 2
+    k_bgamma: float = 0.70656 / 2 * (2 * math.pi * 53.5) ** 2
+    k_bpsi: float = 0.70656 / 2 * (2 * math.pi * 53.5) ** 2
+    I_bx: float = 0.70656 / 2
+    I_bz: float = 0.70656 / 2
+    zeta_by: float = 0.04
+    zeta_bgamma: float = 0.04
+    zeta_bpsi: float = 0.04
+    rim_half_width: float = 0.0825
     name: str = "custom"
     metadata: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 

@@ -4,13 +4,14 @@
 //! Rooms: [`params`] (the tire), [`modal`] (ring modes and waves), [`flexibility`]
 //! (the steady-state kernel), [`contact`] (flat-road contact: tread law, solvers,
 //! drivers), [`setup`] (the coupled static state; [`static_sweep`] several loads at
-//! once), [`rolling`] (the time loop),
+//! once), [`rolling`] (the time loop), [`lateral`] (the out-of-plane model, SPEC §13),
 //! [`linear`] (the fast steady-state solver), [`montecarlo`], [`error`].
 
 pub mod contact;
 pub mod error;
 pub mod flexibility;
 pub mod interrupt;
+pub mod lateral;
 pub mod limits;
 pub mod linalg;
 pub mod linear;

@@ -303,7 +303,7 @@ impl LinearModel {
                 let mut fs = Vector3::from_fn(|r, _| {
                     x[r] * C64::new(ring.stiffness[r], kw * ring.damping[r])
                 });
-                if i == 0 && m_a > 0.0 && nu.counterbalance {
+                if i == 0 && m_a > 0.0 && nu.counterbalance.is_on() {
                     // the counterweight's force on the rim, opposite the unbalance's
                     fs -= self.unbalance_phasor(m_a, theta_a, r_ua);
                 }

@@ -1,5 +1,6 @@
-//! The test machine (SPEC §10): the road wheel the tire is pressed against — a drum of
-//! radius R_d or the flat road — and the direction of rotation.
+//! The test machine (SPEC §10, §13): the road wheel the tire is pressed against — a
+//! drum of radius R_d or the flat road — the direction of rotation, and the spindle's
+//! alignment (steer and camber misalignment, fixed to the machine).
 //!
 //! The drum's geometry itself (where a stuck tread tip sits) lives in the tread law,
 //! [`crate::contact::Road::tip`]; this module holds the machine's description, its
@@ -18,6 +19,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::error::{Error, Result};
+use crate::nonuniformity::MAX_LATERAL_ANGLE;
 use crate::params::Tire;
 
 /// Direction of rotation on the machine.
@@ -70,21 +72,35 @@ impl Direction {
     }
 }
 
-/// The machine: road wheel and direction of rotation.
+/// The machine: road wheel, direction of rotation and spindle alignment.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Machine {
     /// Drum radius R_d (m); `None` is the flat road.
     pub drum_radius: Option<f64>,
     /// Direction of rotation.
     pub direction: Direction,
+    /// Spindle steer misalignment alpha_m (rad, about +Z, a steer angle like ply
+    /// steer's; SPEC §13): adds `alpha_m X` to every tread base position y_base.
+    /// Fixed to the machine: it does not turn with the tire or flip with it.
+    pub steer: f64,
+    /// Spindle camber misalignment gamma_m (rad, about +X, like conicity's
+    /// pseudo-camber): adds `-gamma_m X^2 / (2 R0)` to every y_base.
+    pub camber: f64,
 }
 
 impl Machine {
-    /// The flat road, forward.
+    /// The flat road, forward, aligned.
     pub const FLAT: Machine = Machine {
         drum_radius: None,
         direction: Direction::Forward,
+        steer: 0.0,
+        camber: 0.0,
     };
+
+    /// True when the spindle is aligned (no steer, no camber).
+    pub fn is_aligned(&self) -> bool {
+        self.steer == 0.0 && self.camber == 0.0
+    }
 
     /// The smallest drum radius the tread law accepts for `tire` and a node window of
     /// half-width `window` (rad): `2 (R + h0) window / pi` (module docs).
@@ -92,8 +108,20 @@ impl Machine {
         tire.free_radius() * window / FRAC_PI_2
     }
 
-    /// Check the drum radius: finite, > 0 and at least [`Machine::min_drum_radius`].
+    /// Check the drum radius: finite, > 0 and at least [`Machine::min_drum_radius`];
+    /// the alignment angles finite and within +-[`MAX_LATERAL_ANGLE`] rad.
     pub fn validate(&self, tire: &Tire, window: f64) -> Result<()> {
+        for (name, a) in [("steer", self.steer), ("camber", self.camber)] {
+            if !(a.is_finite() && a.abs() <= MAX_LATERAL_ANGLE) {
+                return Err(Error::invalid(
+                    name,
+                    a,
+                    format!(
+                        "|{name}| <= {MAX_LATERAL_ANGLE} rad (degrees? give radians: 0.2 deg is 3.5e-3 rad)"
+                    ),
+                ));
+            }
+        }
         let Some(rd) = self.drum_radius else {
             return Ok(());
         };
@@ -125,6 +153,7 @@ mod tests {
         let m = |rd: f64| Machine {
             drum_radius: Some(rd),
             direction: Direction::Reverse,
+            ..Machine::FLAT
         };
         assert!(m(0.4267).validate(&tire, 0.4).is_ok());
         assert!(m(1.001 * bound).validate(&tire, 0.4).is_ok());
@@ -133,6 +162,22 @@ mod tests {
             assert!(err.to_string().contains("drum_radius"), "{err}");
         }
         assert!(Machine::FLAT.validate(&tire, 0.4).is_ok());
+        assert!(Machine::FLAT.is_aligned());
+        let aligned = |steer: f64, camber: f64| Machine {
+            steer,
+            camber,
+            ..Machine::FLAT
+        };
+        assert!(aligned(-0.1, 0.05).validate(&tire, 0.4).is_ok());
+        for (bad, name) in [
+            ((0.2, 0.0), "steer"),
+            ((0.0, -3.0), "camber"),
+            ((f64::NAN, 0.0), "steer"),
+        ] {
+            let err = aligned(bad.0, bad.1).validate(&tire, 0.4).unwrap_err();
+            assert_eq!(err.parameter(), Some(name));
+            assert!(err.to_string().contains("degrees?"), "{err}");
+        }
     }
 
     #[test]

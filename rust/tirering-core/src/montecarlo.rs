@@ -265,8 +265,10 @@ impl Study {
                 mass,
                 angle,
                 radius: None,
+                ..Unbalance::default()
             }),
-            counterbalance: self.counterbalance,
+            counterbalance: self.counterbalance.into(),
+            ..NonUniformity::default()
         };
         (nu, values)
     }

@@ -1,5 +1,7 @@
-//! Non-uniformities of the tire–wheel assembly (SPEC §6): mass unbalance, radial
-//! run-out of the tread and of the rim, and radial tread-stiffness variation.
+//! Non-uniformities of the tire–wheel assembly (SPEC §6, §13): mass unbalance (with
+//! its lateral offset, the couple unbalance), radial run-out of the tread and of the
+//! rim, radial tread-stiffness variation, and the out-of-plane sources — conicity,
+//! ply steer and lateral tread-stiffness variation.
 //!
 //! Every circumferential variation is a real Fourier series in the material angle
 //! theta (theta = 0 is the material point at the contact centre at t = 0),
@@ -113,6 +115,14 @@ impl Fourier {
         out
     }
 
+    /// The series of `x -> y(-x)`.
+    pub fn mirrored(&self) -> Fourier {
+        Fourier {
+            cos: self.cos.clone(),
+            sin: self.sin.iter().map(|b| -b).collect(),
+        }
+    }
+
     /// True when every coefficient is zero.
     pub fn is_zero(&self) -> bool {
         self.cos.iter().chain(&self.sin).all(|&c| c == 0.0)
@@ -201,8 +211,13 @@ impl Fourier {
     }
 }
 
+/// Largest conicity or ply-steer angle (rad) accepted: a tire's pseudo-camber and
+/// pseudo-slip are milliradians; above 0.1 rad (5.7 deg) the value is taken for a
+/// unit mistake (degrees given as radians).
+pub const MAX_LATERAL_ANGLE: f64 = 0.1;
+
 /// A point mass on the tread.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Unbalance {
     /// Mass (kg, >= 0).
     pub mass: f64,
@@ -210,6 +225,117 @@ pub struct Unbalance {
     pub angle: f64,
     /// Radius R_ua (m); `None`: the nominal effective rolling radius of the run.
     pub radius: Option<f64>,
+    /// Lateral offset d of the mass from the centre plane, +Y (ISO, forward rolling)
+    /// (m; SPEC §13): its centrifugal force adds the couple `(d F_Z, -d F_X)` about
+    /// X and Z (the couple unbalance). |d| is at most the tire width b.
+    pub lateral_offset: f64,
+}
+
+/// How the unbalance is balanced on the rim (SPEC §5, §13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Counterbalance {
+    /// No counterbalance.
+    #[default]
+    None,
+    /// One mass in the centre plane at theta_a + pi, m_c R_c = m_a R_ua: cancels the
+    /// force (static balance), not the couple.
+    SinglePlane,
+    /// Two masses in the rim flange planes (+-`rim_half_width`) at theta_a + pi:
+    /// cancel the force and the couple.
+    TwoPlane,
+}
+
+impl Counterbalance {
+    /// True for either kind of counterbalance.
+    pub fn is_on(self) -> bool {
+        self != Counterbalance::None
+    }
+}
+
+impl From<bool> for Counterbalance {
+    /// `true` is the single-plane counterbalance, `false` none.
+    fn from(on: bool) -> Self {
+        if on {
+            Counterbalance::SinglePlane
+        } else {
+            Counterbalance::None
+        }
+    }
+}
+
+/// The out-of-plane sources of the tire (SPEC §13), each a Fourier series in the
+/// material angle theta (a constant plus harmonics). All zero by default: a run
+/// without them does no lateral work and leaves every in-plane answer as it is.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LateralSources {
+    /// Conicity gamma_c(theta): a pseudo-camber of the tread base (rad, about +X, the
+    /// top leaning to -Y for gamma_c > 0 pushes toward -Y). Its force keeps its sign in
+    /// reverse and changes it when the tire is turned over on the rim.
+    pub conicity: Fourier,
+    /// The tire is turned over on the rim: the conicity acts as `-gamma_c(-theta)`
+    /// (the rotation by pi about Z: X -> -X, Y -> -Y, theta -> -theta).
+    pub conicity_flipped: bool,
+    /// Ply steer alpha_ps(theta): a pseudo-steer of the tread base line (rad, about
+    /// +Z; minus an ISO slip angle). Its force changes sign in reverse.
+    pub ply_steer: Fourier,
+    /// Relative lateral tread-stiffness variation e_y(theta): k'_Y (1 + e_y(theta)),
+    /// 1 + e_y > 0 all round.
+    pub stiffness: Fourier,
+}
+
+impl LateralSources {
+    /// True when no lateral source acts.
+    pub fn is_zero(&self) -> bool {
+        self.conicity.is_zero() && self.ply_steer.is_zero() && self.stiffness.is_zero()
+    }
+
+    /// The conicity as it acts on the machine: `gamma_c(theta)`, or
+    /// `-gamma_c(-theta)` when flipped.
+    pub fn effective_conicity(&self) -> Fourier {
+        if self.conicity_flipped {
+            let mut f = self.conicity.mirrored();
+            for c in f.cos.iter_mut().chain(f.sin.iter_mut()) {
+                *c = -*c;
+            }
+            f
+        } else {
+            self.conicity.clone()
+        }
+    }
+
+    /// Validate: every coefficient finite; the conicity and ply-steer angles within
+    /// +-[`MAX_LATERAL_ANGLE`] all round (a larger one is refused with a "degrees?"
+    /// hint); 1 + e_y > 0 all round.
+    pub fn validate(&self) -> Result<()> {
+        for (name, f) in [("conicity", &self.conicity), ("ply_steer", &self.ply_steer)] {
+            f.validate(name)?;
+            let mean = f.cos.first().copied().unwrap_or(0.0).abs();
+            let worst = mean + f.variation_bound();
+            if worst > MAX_LATERAL_ANGLE {
+                return Err(Error::invalid(
+                    name,
+                    worst,
+                    format!(
+                        "|angle| <= {MAX_LATERAL_ANGLE} rad all round (degrees? {worst} rad is {:.1} deg; give radians)",
+                        worst.to_degrees()
+                    ),
+                ));
+            }
+        }
+        self.stiffness.validate("lateral_stiffness_variation")?;
+        if !self.stiffness.is_zero() {
+            let worst = self.stiffness.least_value(-1.0);
+            if worst <= -1.0 {
+                return Err(Error::invalid(
+                    "lateral_stiffness_variation",
+                    worst,
+                    "1 + e_y(theta) > 0 all round (relative variation > -1; a lateral \
+                     stiffness may not turn negative)",
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Everything that makes one tire–wheel assembly non-uniform.
@@ -226,7 +352,9 @@ pub struct NonUniformity {
     /// Mass unbalance on the tread.
     pub unbalance: Option<Unbalance>,
     /// Counterbalance on the rim at theta_a + pi with m_c R_c = m_a R_ua.
-    pub counterbalance: bool,
+    pub counterbalance: Counterbalance,
+    /// The out-of-plane sources (SPEC §13).
+    pub lateral: LateralSources,
 }
 
 impl NonUniformity {
@@ -251,6 +379,7 @@ impl NonUniformity {
                 ));
             }
             finite("unbalance.angle", u.angle)?;
+            finite("unbalance.lateral_offset", u.lateral_offset)?;
             if let Some(r) = u.radius
                 && !(r.is_finite() && r > 0.0 && r <= MAX_UNBALANCE_RADIUS)
             {
@@ -261,6 +390,7 @@ impl NonUniformity {
                 ));
             }
         }
+        self.lateral.validate()?;
         // The stiffness factor 1 + e(theta) must stay positive all round.
         if !self.stiffness.is_zero() {
             let worst = self.stiffness.least_value(-1.0);
@@ -275,11 +405,24 @@ impl NonUniformity {
         Ok(())
     }
 
-    /// [`Self::validate`], and the tread of `tire` keeps a positive thickness under the
+    /// [`Self::validate`], the unbalance's lateral offset within the tire width, and
+    /// the tread of `tire` keeps a positive thickness under the
     /// assembly run-out all round: `h0 + y(theta) + y_rim(theta + theta_m) > 0` (a
     /// run-out of the tread's own size is a unit mistake, not a tire).
     pub fn validate_on(&self, tire: &Tire) -> Result<()> {
         self.validate()?;
+        if let Some(u) = &self.unbalance
+            && u.lateral_offset.abs() > tire.b
+        {
+            return Err(Error::invalid(
+                "unbalance.lateral_offset",
+                u.lateral_offset,
+                format!(
+                    "|lateral_offset| <= the tire width b = {} m (values in m)",
+                    tire.b
+                ),
+            ));
+        }
         let runout = self.assembly_runout();
         if !runout.is_zero() {
             let worst = runout.least_value(-tire.h0);
@@ -331,6 +474,13 @@ pub fn tread_thickness(h0: f64, y: f64) -> f64 {
 /// variation `e`: `k_n = k'_E ds (1 + e)` (SPEC §6), `k_tread_n` = k'_E (N/m^2).
 pub fn tread_normal_spring(k_tread_n: f64, ds: f64, e: f64) -> f64 {
     k_tread_n * ds * (1.0 + e)
+}
+
+/// Couple of an unbalance force on the belt about X and Z (ISO, N m), `(d F_Z, -d F_X)`
+/// for the mass `d` off the centre plane (+Y): from the model-axes force `f`
+/// (`[x rearward, z up, _]`, [`unbalance_force`]), `F_X = -f_x`, `F_Z = f_z`.
+pub fn unbalance_couple(lateral_offset: f64, f: &Vector3<f64>) -> (f64, f64) {
+    (lateral_offset * f[1], lateral_offset * f[0])
 }
 
 /// Magnitude `m_a r omega^2` (N) of the centrifugal force of a mass `mass` (kg) at
@@ -433,6 +583,7 @@ mod tests {
                 mass: m,
                 angle: 0.0,
                 radius,
+                ..Unbalance::default()
             }),
             ..NonUniformity::uniform()
         };
@@ -462,5 +613,86 @@ mod tests {
             ..NonUniformity::uniform()
         };
         refused(huge.validate(), "runout");
+    }
+
+    #[test]
+    fn lateral_sources_are_bounded_with_hints() {
+        let tire = Tire::paper_205_55r16();
+        let lateral = |l: LateralSources| NonUniformity {
+            lateral: l,
+            ..NonUniformity::uniform()
+        };
+        let ok = LateralSources {
+            conicity: Fourier::harmonic(0, 2e-3, 0.0).add(&Fourier::harmonic(1, 1e-3, 0.4)),
+            ply_steer: Fourier::harmonic(0, -0.05, 0.0),
+            stiffness: Fourier::harmonic(2, 0.3, 0.1),
+            conicity_flipped: true,
+        };
+        lateral(ok.clone()).validate_on(&tire).unwrap();
+        assert!(!ok.is_zero() && LateralSources::default().is_zero());
+        // 2 deg given as 2 rad: refused with the degrees hint
+        let deg = LateralSources {
+            ply_steer: Fourier::harmonic(0, 2.0, 0.0),
+            ..LateralSources::default()
+        };
+        let err = lateral(deg).validate().unwrap_err();
+        assert_eq!(err.parameter(), Some("ply_steer"));
+        assert!(err.to_string().contains("degrees?"), "{err}");
+        let cone = LateralSources {
+            conicity: Fourier::harmonic(1, 0.08, 0.0).add(&Fourier::harmonic(0, 0.03, 0.0)),
+            ..LateralSources::default()
+        };
+        refused(lateral(cone).validate(), "conicity");
+        // a lateral stiffness that turns negative somewhere
+        let soft = LateralSources {
+            stiffness: Fourier::harmonic(1, 1.2, 0.0),
+            ..LateralSources::default()
+        };
+        refused(lateral(soft).validate(), "lateral_stiffness_variation");
+        // the couple unbalance's offset: within the tire width
+        let offset = |d: f64| NonUniformity {
+            unbalance: Some(Unbalance {
+                mass: 0.015,
+                lateral_offset: d,
+                ..Unbalance::default()
+            }),
+            ..NonUniformity::uniform()
+        };
+        offset(-tire.b).validate_on(&tire).unwrap();
+        refused(
+            offset(1.01 * tire.b).validate_on(&tire),
+            "unbalance.lateral_offset",
+        );
+        refused(offset(f64::NAN).validate(), "unbalance.lateral_offset");
+    }
+
+    #[test]
+    fn flipped_conicity_is_the_negated_mirror() {
+        let l = LateralSources {
+            conicity: Fourier::harmonic(0, 1e-3, 0.0).add(&Fourier::harmonic(2, 5e-4, 0.3)),
+            conicity_flipped: true,
+            ..LateralSources::default()
+        };
+        let f = l.effective_conicity();
+        for x in [0.0, 0.7, 2.0, -1.3] {
+            assert_relative_eq!(f.eval(x), -l.conicity.eval(-x), epsilon = 1e-18);
+        }
+        let unflipped = LateralSources {
+            conicity_flipped: false,
+            ..l.clone()
+        };
+        assert_eq!(unflipped.effective_conicity(), l.conicity);
+    }
+
+    #[test]
+    fn couple_of_an_offset_mass_is_r_cross_f() {
+        // mass at ISO (X, Y, Z) = (-x, d, z); force (F_X, 0, F_Z) = (-f_x, 0, f_z):
+        // r x F about X is Y F_Z - Z * 0, about Z is X * 0 - Y F_X
+        let f = unbalance_force(0.02, 0.3, 80.0, 0.9);
+        let d = 0.05;
+        let (mx, mz) = unbalance_couple(d, &f);
+        assert_relative_eq!(mx, d * f[1], epsilon = 1e-15);
+        assert_relative_eq!(mz, -d * (-f[0]), epsilon = 1e-15);
+        assert!(Counterbalance::from(true).is_on() && !Counterbalance::from(false).is_on());
     }
 }

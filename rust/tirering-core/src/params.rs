@@ -106,7 +106,32 @@ tire_fields! {
     zeta_bt: "zeta_bt", "-", true;
     /// Rim radius where a counterbalance sits (m).
     r_c: "R_c", "m", false;
+    /// Lateral tread (brush) stiffness per unit circumferential length k'_Y (N/m^2); SPEC §13 [C] 1.0e7: a cornering stiffness of about 15 F_z/rad at 4 kN, belt free.
+    k_tread_y: "k_tread_y", "N/m^2", true;
+    /// Rim–belt lateral spring (N/m); SPEC §13 [C] m_b (2 pi 41.5 Hz)^2, MF-Swift FREQ_LAT of a 205/60R15 on the paper's belt.
+    k_by: "k_by", "N/m", false;
+    /// Rim–belt tilt spring about X (N m/rad); SPEC §13 [C] = k_bpsi.
+    k_bgamma: "k_bgamma", "N m/rad", false;
+    /// Rim–belt yaw spring about Z (N m/rad); SPEC §13 [C] I_bz (2 pi 53.5 Hz)^2, MF-Swift FREQ_YAW.
+    k_bpsi: "k_bpsi", "N m/rad", false;
+    /// Belt moment of inertia about X, tilt (kg m^2); SPEC §13 [C] I_b/2 (thin ring).
+    i_bx: "I_bx", "kg m^2", false;
+    /// Belt moment of inertia about Z, yaw (kg m^2); SPEC §13 [C] I_b/2 (thin ring).
+    i_bz: "I_bz", "kg m^2", false;
+    /// Damping ratio of the lateral rim–belt mode; SPEC §13 [C] 0.04.
+    zeta_by: "zeta_by", "-", true;
+    /// Damping ratio of the tilt rim–belt mode; SPEC §13 [C] 0.04.
+    zeta_bgamma: "zeta_bgamma", "-", true;
+    /// Damping ratio of the yaw rim–belt mode; SPEC §13 [C] 0.04.
+    zeta_bpsi: "zeta_bpsi", "-", true;
+    /// Half the rim width, the flange planes where two-plane balancing puts its masses (m); SPEC §13 [C] 0.0825 m, the paper's 16x6.5J rim.
+    rim_half_width: "rim_half_width", "m", false;
 }
+
+/// MF-Swift lateral belt frequency of the 205/60R15 set behind the §13 defaults (Hz).
+pub const FREQ_LAT: f64 = 41.5;
+/// MF-Swift yaw belt frequency of that set (Hz).
+pub const FREQ_YAW: f64 = 53.5;
 
 impl Tire {
     /// The paper's 205/55R16 tire (SPEC §2), with k'_E = k_Es/h0 and k'_G = k_Gs/h0.
@@ -114,6 +139,9 @@ impl Tire {
         let h0 = 0.0125;
         let m_b = 6.9;
         let r = 0.32;
+        let i_b = m_b * r * r;
+        let i_bz = i_b / 2.0;
+        let k_bpsi = i_bz * (2.0 * std::f64::consts::PI * FREQ_YAW).powi(2);
         Tire {
             b: 0.172,
             h: 0.018,
@@ -132,11 +160,21 @@ impl Tire {
             k_bx: 1.7e6,
             k_bz: 1.04e6,
             k_bt: 2.72e3,
-            i_b: m_b * r * r,
+            i_b,
             zeta_bx: 0.04,
             zeta_bz: 0.04,
             zeta_bt: 0.04,
             r_c: 0.2032,
+            k_tread_y: 1.0e7,
+            k_by: m_b * (2.0 * std::f64::consts::PI * FREQ_LAT).powi(2),
+            k_bgamma: k_bpsi,
+            k_bpsi,
+            i_bx: i_b / 2.0,
+            i_bz,
+            zeta_by: 0.04,
+            zeta_bgamma: 0.04,
+            zeta_bpsi: 0.04,
+            rim_half_width: 0.0825,
         }
     }
 
@@ -237,6 +275,21 @@ impl Tire {
     pub fn c_bt(&self) -> f64 {
         2.0 * self.zeta_bt * (self.k_bt * self.i_b).sqrt()
     }
+
+    /// Viscous damping of the lateral rim–belt spring, 2 zeta sqrt(k m) (N s/m).
+    pub fn c_by(&self) -> f64 {
+        2.0 * self.zeta_by * (self.k_by * self.m_b).sqrt()
+    }
+
+    /// Viscous damping of the tilt rim–belt spring (N m s/rad).
+    pub fn c_bgamma(&self) -> f64 {
+        2.0 * self.zeta_bgamma * (self.k_bgamma * self.i_bx).sqrt()
+    }
+
+    /// Viscous damping of the yaw rim–belt spring (N m s/rad).
+    pub fn c_bpsi(&self) -> f64 {
+        2.0 * self.zeta_bpsi * (self.k_bpsi * self.i_bz).sqrt()
+    }
 }
 
 #[cfg(test)]
@@ -250,6 +303,15 @@ mod tests {
         assert!((t.k_tread_n - 2.64e7).abs() < 1e-6 * 2.64e7);
         assert!((t.k_tread_t - 3.144e7).abs() < 1e-6 * 3.144e7);
         assert!((t.i_b - 0.70656).abs() < 1e-12);
+        // SPEC §13's rounded figures of the lateral defaults
+        assert!((t.k_by / 4.69e5 - 1.0).abs() < 1e-3, "{}", t.k_by);
+        assert!((t.k_bpsi / 3.99e4 - 1.0).abs() < 1e-3, "{}", t.k_bpsi);
+        assert_eq!(t.k_bgamma, t.k_bpsi);
+        assert_eq!(t.i_bx + t.i_bz, t.i_b);
+        // the undamped belt frequencies are the MF-Swift ones
+        let f = |k: f64, m: f64| (k / m).sqrt() / (2.0 * std::f64::consts::PI);
+        assert!((f(t.k_by, t.m_b) - FREQ_LAT).abs() < 1e-9);
+        assert!((f(t.k_bpsi, t.i_bz) - FREQ_YAW).abs() < 1e-9);
     }
 
     #[test]
@@ -274,18 +336,34 @@ mod tests {
             "k_bt",
             "I_b",
             "R_c",
+            "k_by",
+            "k_bgamma",
+            "k_bpsi",
+            "I_bx",
+            "I_bz",
+            "rim_half_width",
         ] {
             let i = names.iter().position(|n| n == &name).unwrap();
             assert!(with_field(base, i, 0.0).validate().is_err(), "{name} = 0");
         }
-        for name in ["c_u", "c_v", "EI", "p0", "k_u", "zeta_bt"] {
+        for name in [
+            "c_u",
+            "c_v",
+            "EI",
+            "p0",
+            "k_u",
+            "zeta_bt",
+            "k_tread_y",
+            "zeta_by",
+            "zeta_bpsi",
+        ] {
             let i = names.iter().position(|n| n == &name).unwrap();
             with_field(base, i, 0.0).validate().unwrap();
         }
     }
 
     fn with_field(mut t: Tire, i: usize, value: f64) -> Tire {
-        let slots: [&mut f64; 22] = [
+        let slots: [&mut f64; 32] = [
             &mut t.b,
             &mut t.h,
             &mut t.rho,
@@ -308,6 +386,16 @@ mod tests {
             &mut t.zeta_bz,
             &mut t.zeta_bt,
             &mut t.r_c,
+            &mut t.k_tread_y,
+            &mut t.k_by,
+            &mut t.k_bgamma,
+            &mut t.k_bpsi,
+            &mut t.i_bx,
+            &mut t.i_bz,
+            &mut t.zeta_by,
+            &mut t.zeta_bgamma,
+            &mut t.zeta_bpsi,
+            &mut t.rim_half_width,
         ];
         *slots.into_iter().nth(i).unwrap() = value;
         t

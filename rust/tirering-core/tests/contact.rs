@@ -363,6 +363,8 @@ fn heavy_loads_stay_on_the_bordered_path() {
         machine: tirering_core::machine::Machine {
             drum_radius: Some(0.8534),
             direction: tirering_core::machine::Direction::Forward,
+            steer: 0.0,
+            camber: 0.0,
         },
         ..ContactOptions::default()
     };

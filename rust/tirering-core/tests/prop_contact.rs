@@ -25,6 +25,8 @@ fn machine(drum: bool, reverse: bool) -> Machine {
         } else {
             Direction::Forward
         },
+        steer: 0.0,
+        camber: 0.0,
     }
 }
 

@@ -33,6 +33,8 @@ fn models() -> &'static [LinearModel] {
                     machine: Machine {
                         drum_radius: drum,
                         direction,
+                        steer: 0.0,
+                        camber: 0.0,
                     },
                     ..ContactOptions::default()
                 };
@@ -177,8 +179,8 @@ proptest! {
     ) {
         let m = model(drum, reverse);
         let base = NonUniformity {
-            unbalance: Some(Unbalance { mass, angle: theta_a, radius: None }),
-            counterbalance: mass > 0.025,
+            unbalance: Some(Unbalance { mass, angle: theta_a, radius: None, lateral_offset: 0.0 }),
+            counterbalance: (mass > 0.025).into(),
             ..a
         };
         // y'(theta) = y(theta - angle)
@@ -186,7 +188,7 @@ proptest! {
             runout: base.runout.shifted(-angle),
             rim_runout: base.rim_runout.shifted(-angle),
             stiffness: base.stiffness.shifted(-angle),
-            unbalance: Some(Unbalance { mass, angle: theta_a + angle, radius: None }),
+            unbalance: Some(Unbalance { mass, angle: theta_a + angle, radius: None, lateral_offset: 0.0 }),
             ..base.clone()
         };
         let sigma = if reverse { -1.0 } else { 1.0 };
@@ -214,8 +216,8 @@ proptest! {
         drum in any::<bool>(),
     ) {
         let nu = NonUniformity {
-            unbalance: Some(Unbalance { mass, angle: theta_a, radius: None }),
-            counterbalance,
+            unbalance: Some(Unbalance { mass, angle: theta_a, radius: None, lateral_offset: 0.0 }),
+            counterbalance: counterbalance.into(),
             ..a
         };
         let mirror = NonUniformity {
@@ -223,8 +225,9 @@ proptest! {
             rim_runout: mirrored(&nu.rim_runout),
             mounting_angle: -nu.mounting_angle,
             stiffness: mirrored(&nu.stiffness),
-            unbalance: Some(Unbalance { mass, angle: -theta_a, radius: None }),
-            counterbalance,
+            unbalance: Some(Unbalance { mass, angle: -theta_a, radius: None, lateral_offset: 0.0 }),
+            counterbalance: counterbalance.into(),
+            lateral: Default::default(),
         };
         let rev = model(drum, true).response(&nu).unwrap();
         let fwd = model(drum, false).response(&mirror).unwrap();

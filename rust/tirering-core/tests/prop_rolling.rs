@@ -24,6 +24,8 @@ fn setup(load: f64, kmh: f64, drum: bool, reverse: bool) -> Setup {
             } else {
                 Direction::Forward
             },
+            steer: 0.0,
+            camber: 0.0,
         },
         ..ContactOptions::default()
     };

@@ -15,6 +15,7 @@ fn unbalance_without_contact_is_the_damped_sdof_response() {
             mass: 0.015,
             angle: 0.0,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     };

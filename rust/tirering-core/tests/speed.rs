@@ -238,6 +238,7 @@ fn periodic_start_reaches_the_same_harmonics_as_the_static_start() {
                     mass: 0.015,
                     angle: 0.0,
                     radius: None,
+                    lateral_offset: 0.0,
                 }),
                 ..NonUniformity::uniform()
             };
@@ -276,6 +277,8 @@ fn periodic_start_on_a_drum_in_reverse_and_with_stiffness_variation() {
         machine: Machine {
             drum_radius: Some(0.4267),
             direction: Direction::Reverse,
+            steer: 0.0,
+            camber: 0.0,
         },
         ..ContactOptions::default()
     };
@@ -292,6 +295,7 @@ fn periodic_start_on_a_drum_in_reverse_and_with_stiffness_variation() {
                     mass: 0.02,
                     angle: 1.0,
                     radius: None,
+                    lateral_offset: 0.0,
                 }),
                 ..NonUniformity::uniform()
             },
@@ -306,6 +310,7 @@ fn periodic_start_on_a_drum_in_reverse_and_with_stiffness_variation() {
                     mass: 0.02,
                     angle: 1.0,
                     radius: None,
+                    lateral_offset: 0.0,
                 }),
                 ..NonUniformity::uniform()
             },
@@ -346,6 +351,8 @@ fn one_shooting_jump_lands_a_linear_belt_on_its_periodic_orbit() {
             Machine {
                 drum_radius: Some(0.4267),
                 direction: Direction::Reverse,
+                steer: 0.0,
+                camber: 0.0,
             },
         ),
     ] {
@@ -360,6 +367,7 @@ fn one_shooting_jump_lands_a_linear_belt_on_its_periodic_orbit() {
                 mass,
                 angle,
                 radius: None,
+                lateral_offset: 0.0,
             }),
             ..NonUniformity::uniform()
         };
@@ -484,6 +492,7 @@ fn unbalance_and_runout() -> NonUniformity {
             mass: 0.015,
             angle: 0.0,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     }

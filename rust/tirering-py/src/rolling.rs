@@ -62,6 +62,7 @@ pub fn case_from_dict(d: &Bound<'_, PyDict>) -> PyResult<NonUniformity> {
                 mass,
                 angle: f("unbalance_angle", 0.0)?,
                 radius,
+                lateral_offset: 0.0,
             })
         } else {
             None
@@ -69,7 +70,9 @@ pub fn case_from_dict(d: &Bound<'_, PyDict>) -> PyResult<NonUniformity> {
         counterbalance: match d.get_item("counterbalance")? {
             Some(v) => v.extract::<bool>()?,
             None => false,
-        },
+        }
+        .into(),
+        lateral: Default::default(),
     })
 }
 

@@ -85,6 +85,19 @@ pub struct BandSolver {
     drift: f64,
 }
 
+/// A read-only view of the band's nodes ([`BandSolver::nodes`]).
+#[derive(Debug, Clone, Copy)]
+pub struct BandNodes<'a> {
+    /// Global grid index of the band's first node.
+    pub first: usize,
+    /// Active (in contact) per band node.
+    pub active: &'a [bool],
+    /// Gap `u_s - h_local` per band node at the last evaluation (m; < 0 in contact).
+    pub gaps: &'a [f64],
+    /// Nodal generalised forces `[q_u, q_v, q_beta]` per band node (N/m).
+    pub forces: &'a [f64],
+}
+
 /// Floor of the contraction estimate, the largest of the last [`CONTRACTIONS_KEPT`]
 /// measured (for the paper's tire measured 0.002 typical, 0.009 at most at 120 and
 /// 200 km/h; 0.013-0.014 at 10 km/h, where the measured value is the estimate).
@@ -190,6 +203,19 @@ impl BandSolver {
         ContactState {
             u: problem.displacements(&band, &q),
             active,
+        }
+    }
+
+    /// The band after the last solve, for the out-of-plane model (read only): the
+    /// global index of its first node, each node's active flag, its gap
+    /// `u_s - h_local` at the last evaluation (m) and its nodal generalised forces
+    /// `[q_u, q_v, q_beta]` (N/m, three per node).
+    pub fn nodes(&self) -> BandNodes<'_> {
+        BandNodes {
+            first: self.lo,
+            active: &self.active,
+            gaps: &self.gaps,
+            forces: self.q.as_slice(),
         }
     }
 

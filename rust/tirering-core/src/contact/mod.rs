@@ -32,7 +32,7 @@ pub mod driver;
 pub mod newton;
 pub mod tread;
 
-pub use band::BandSolver;
+pub use band::{BandNodes, BandSolver};
 pub use driver::{
     ContactSolution, Control, Prepared, RollingRadius, Speed, solve_contact, solve_contact_nested,
     solve_prepared,
