@@ -158,21 +158,43 @@ impl LateralModel {
         let (Some(first), Some(last)) = (self.patch.nodes.first(), self.patch.nodes.last()) else {
             return;
         };
+        if n >= 2 {
+            // The end nodes stand for the road from the middle of their cell to the
+            // edge, not a whole cell: their springs are weighted by that length over
+            // the node spacing, so that the brush force is the integral over the
+            // patch to second order in the spacing, however the edges fall between
+            // nodes (the force is largest at the exit).
+            let dx = (self.patch.nodes[1].x - first.x).abs();
+            let (low, high) = if self.omega >= 0.0 {
+                (self.patch.entry, self.patch.exit)
+            } else {
+                (self.patch.exit, self.patch.entry)
+            };
+            if dx > 0.0 {
+                self.k[0] *= (0.5 * dx + (first.x - low.x).abs()) / dx;
+                self.k[n - 1] *= (0.5 * dx + (last.x - high.x).abs()) / dx;
+            }
+        }
         let (j0, len) = (first.node, last.node - first.node + 1);
         let theta0 = grid.phi(j0) - self.omega * t - theta_b;
         self.span.resize(len, 0.0);
         let nodes = &self.patch.nodes;
-        for (series, out, scale) in [
-            (&self.conicity, &mut self.camber, 1.0),
-            (&self.ply_steer, &mut self.steer, 1.0),
-            (&self.stiffness, &mut self.k, self.k_node),
+        for (series, out) in [
+            (&self.conicity, &mut self.camber),
+            (&self.ply_steer, &mut self.steer),
         ] {
             if series.is_zero() {
                 continue;
             }
             series.eval_grid(theta0, grid.dphi, &mut self.span);
             for (o, node) in out.iter_mut().zip(nodes) {
-                *o += scale * self.span[node.node - j0];
+                *o += self.span[node.node - j0];
+            }
+        }
+        if !self.stiffness.is_zero() {
+            self.stiffness.eval_grid(theta0, grid.dphi, &mut self.span);
+            for (k, node) in self.k.iter_mut().zip(nodes) {
+                *k *= 1.0 + self.span[node.node - j0];
             }
         }
     }

@@ -224,6 +224,8 @@ pub struct LateralSimulation {
     pub peak_to_peak: [f64; 3],
     /// Patch nodes the brush evaluated over the run (the lateral model's work).
     pub node_evaluations: usize,
+    /// The patch of the last step (ISO positions of the tips, normal forces, edges).
+    pub patch: crate::lateral::patch::Patch,
     /// Time steps of the whole run.
     pub steps: usize,
 }
@@ -530,6 +532,7 @@ fn run(
                 gamma_b: window(&lat_belt[1]),
                 psi_b: window(&lat_belt[2]),
                 node_evaluations: lat.node_evaluations,
+                patch: lat.patch().clone(),
                 steps: step,
             })
         }
