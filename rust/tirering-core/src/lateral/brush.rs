@@ -72,6 +72,27 @@ impl Tips {
         }
     }
 
+    /// The same tips with every lateral position set to `y`.
+    pub fn with_positions(&self, y: f64) -> Tips {
+        Tips {
+            w: self.w.clone(),
+            y: self.y.iter().map(|_| y).collect(),
+        }
+    }
+
+    /// Add `scale` times the lateral positions of `other`, laid at the same road
+    /// coordinates (a tip set stepped on the same patches); false, nothing changed,
+    /// when they are not at the same coordinates.
+    pub fn add_scaled(&mut self, other: &Tips, scale: f64) -> bool {
+        if self.w != other.w {
+            return false;
+        }
+        for (y, o) in self.y.iter_mut().zip(&other.y) {
+            *y += scale * o;
+        }
+        true
+    }
+
     /// Lateral position at road coordinate `w`: the linear interpolant between the
     /// tips either side, the nearest tip beyond the held range.
     pub fn at(&self, w: f64) -> f64 {

@@ -46,6 +46,26 @@ pub fn has_sources(nu: &NonUniformity, machine: &Machine) -> bool {
         || !machine.is_aligned()
 }
 
+/// Most shooting jumps of the lateral state in one run (each costs a revolution:
+/// none is compared across it).
+const MAX_JUMPS: usize = 2;
+
+/// A copy of the lateral model without sources, started from a unit belt state with
+/// its tips laid as the steady brush of that state lays them: over a revolution on
+/// the same patches it gives one column of the revolution map's derivative.
+#[derive(Debug, Clone)]
+struct Shadow {
+    state: RingState,
+    tips: Tips,
+}
+
+/// The revolution being shot: its start state and the six copies.
+#[derive(Debug, Clone)]
+struct Shooting {
+    start: (Vector3<f64>, Vector3<f64>),
+    shadows: Vec<Shadow>,
+}
+
 /// The out-of-plane model of one time-stepped run.
 #[derive(Debug, Clone)]
 pub struct LateralModel {
@@ -79,7 +99,15 @@ pub struct LateralModel {
     steer: Vec<f64>,
     tip: Vec<f64>,
     span: Vec<f64>,
-    /// Patch nodes evaluated so far (the lateral model's work count).
+    /// The shooting of the periodic lateral state: the revolution's start state
+    /// and the six unit-state copies stepped beside (see [`LateralModel::shoot`]).
+    shooting: Option<Shooting>,
+    /// Jumps made, and the size (N) of the correction of the last one.
+    pub jumps: usize,
+    last_jump: f64,
+    shooting_stopped: bool,
+    /// Patch nodes evaluated so far (the lateral model's work count, the shooting
+    /// copies' included).
     pub node_evaluations: usize,
     /// Largest sliding indicator max |f_j| / N_j of the last step.
     pub sliding: f64,
@@ -125,6 +153,10 @@ impl LateralModel {
             steer: Vec::new(),
             tip: Vec::new(),
             span: Vec::new(),
+            shooting: None,
+            jumps: 0,
+            last_jump: f64::INFINITY,
+            shooting_stopped: false,
             node_evaluations: 0,
             sliding: 0.0,
         })
@@ -328,12 +360,197 @@ impl LateralModel {
         let (fc, jac) = self.contact(grid, &q, t, theta_b);
         let f = fc + self.unbalance_couple(t, theta_b);
         match self.nm.step(&self.state, &f, &jac) {
-            Some(s) => {
-                self.state = s;
-                true
-            }
-            None => false,
+            Some(s) => self.state = s,
+            None => return false,
         }
+        self.step_shadows(&jac)
+    }
+
+    /// Step the shooting copies on the patch of this step (the springs of
+    /// [`Self::contact`], no sources).
+    fn step_shadows(&mut self, jac: &Matrix3<f64>) -> bool {
+        let Some(mut sh) = self.shooting.take() else {
+            return true;
+        };
+        let n = self.patch.nodes.len();
+        self.span.clear();
+        self.span.resize(n, 0.0);
+        let with_tips = self.k_node > 0.0 && n > 0;
+        let (we, wx) = (
+            self.road_coordinate(self.patch.entry.arc),
+            self.road_coordinate(self.patch.exit.arc),
+        );
+        let mut ok = true;
+        for shadow in sh.shadows.iter_mut() {
+            let q = shadow.state.q;
+            if with_tips {
+                let e = self.patch.entry;
+                shadow.tips.lay(
+                    we,
+                    base_position(&q, self.patch.h_c, e.x, self.r0, 0.0, 0.0),
+                );
+                shadow.tips.trim(wx);
+                self.tip.clear();
+                for node in &self.patch.nodes {
+                    self.tip
+                        .push(shadow.tips.at(self.sigma * node.arc - self.travel));
+                }
+            }
+            self.node_evaluations += n;
+            let b = brush_force(
+                &self.patch,
+                &q,
+                self.r0,
+                &self.k,
+                &self.span,
+                &self.span,
+                with_tips.then_some(self.tip.as_slice()),
+            );
+            match self.nm.step(&shadow.state, &b.force, jac) {
+                Some(s) => shadow.state = s,
+                None => ok = false,
+            }
+        }
+        self.shooting = Some(sh);
+        ok
+    }
+
+    /// Start shooting the revolution that begins now: six copies from the unit belt
+    /// states.
+    pub fn begin_revolution(&mut self) {
+        if self.shooting_stopped {
+            return;
+        }
+        let zero = Vector3::zeros();
+        let shadows = (0..6)
+            .map(|i| {
+                let mut q = zero;
+                let mut v = zero;
+                if i < 3 {
+                    q[i] = 1.0;
+                } else {
+                    v[i - 3] = 1.0;
+                }
+                // its tips as the steady brush of its state lays them (all at the
+                // entry base), its acceleration consistent with them
+                let y = if self.patch.nodes.is_empty() {
+                    0.0
+                } else {
+                    let e = self.patch.entry;
+                    base_position(&q, self.patch.h_c, e.x, self.r0, 0.0, 0.0)
+                };
+                let f = self.shadow_force(&q, y);
+                Shadow {
+                    state: self.nm.initial(q, v, f),
+                    tips: self.tips.with_positions(y),
+                }
+            })
+            .collect();
+        self.shooting = Some(Shooting {
+            start: (self.state.q, self.state.v),
+            shadows,
+        });
+    }
+
+    /// Stop shooting (no copies are stepped any more).
+    pub fn stop_shooting(&mut self) {
+        self.shooting = None;
+        self.shooting_stopped = true;
+    }
+
+    /// The brush force on the current patch of a copy in state `q` with its tips all
+    /// at `y` (the springs of the last step).
+    fn shadow_force(&mut self, q: &Vector3<f64>, y: f64) -> Vector3<f64> {
+        let n = self.patch.nodes.len();
+        if n == 0 || self.k.len() != n {
+            return Vector3::zeros();
+        }
+        self.span.clear();
+        self.span.resize(n, 0.0);
+        let with_tips = self.k_node > 0.0;
+        self.tip.clear();
+        self.tip.resize(n, y);
+        brush_force(
+            &self.patch,
+            q,
+            self.r0,
+            &self.k,
+            &self.span,
+            &self.span,
+            with_tips.then_some(self.tip.as_slice()),
+        )
+        .force
+    }
+
+    /// At the end of a shot revolution from `x0` to `x1`: the Newton step on the
+    /// periodic lateral state, `x* = x0 + (I - Phi)^-1 (x1 - x0)` with `Phi` the
+    /// revolution map's derivative from the six copies (the tips the copies laid
+    /// added alike), taken when the correction it makes at the spindle (N, moments
+    /// over `radius`) exceeds 5 % of `allowed` and is at most a fifth of the last
+    /// one's (else shooting stops). The model is then at `x*` at time `t` (belt
+    /// rotation `theta_b`). Returns whether it jumped.
+    pub fn shoot(&mut self, grid: &Grid, allowed: f64, radius: f64, t: f64, theta_b: f64) -> bool {
+        let Some(sh) = self.shooting.take() else {
+            return false;
+        };
+        let (q1, v1) = (self.state.q, self.state.v);
+        let x0 = nalgebra::Vector6::from_fn(|i, _| {
+            if i < 3 {
+                sh.start.0[i]
+            } else {
+                sh.start.1[i - 3]
+            }
+        });
+        let x1 = nalgebra::Vector6::from_fn(|i, _| if i < 3 { q1[i] } else { v1[i - 3] });
+        let mut phi = nalgebra::Matrix6::<f64>::zeros();
+        for (c, shadow) in sh.shadows.iter().enumerate() {
+            for r in 0..3 {
+                phi[(r, c)] = shadow.state.q[r];
+                phi[(r + 3, c)] = shadow.state.v[r];
+            }
+        }
+        let Some(d) = (nalgebra::Matrix6::identity() - phi).lu().solve(&(x1 - x0)) else {
+            self.stop_shooting();
+            return false;
+        };
+        let x_star = x0 + d;
+        let belt = *self.nm.belt();
+        let w = |i: usize| if i == 0 { 1.0 } else { 1.0 / radius };
+        let size = (0..3)
+            .map(|i| w(i) * (belt.stiffness[i] * (x_star[i] - x1[i])).abs())
+            .fold(0.0_f64, f64::max);
+        if !size.is_finite() || size > 0.2 * self.last_jump {
+            self.stop_shooting();
+            return false;
+        }
+        // without the jump the next revolution changes by about Phi (x1 - x0): when
+        // that agrees anyway, a jump (after which no revolution is compared across
+        // it) would only cost a revolution
+        let next = phi * (x1 - x0);
+        let change = (0..3)
+            .map(|i| w(i) * (belt.stiffness[i] * next[i]).abs())
+            .fold(0.0_f64, f64::max);
+        if size <= 0.05 * allowed || change <= 0.2 * allowed || self.jumps >= MAX_JUMPS {
+            // nothing worth removing is left
+            self.stop_shooting();
+            return false;
+        }
+        let mut tips = self.tips.clone();
+        for (i, shadow) in sh.shadows.iter().enumerate() {
+            if !tips.add_scaled(&shadow.tips, d[i]) {
+                self.stop_shooting();
+                return false;
+            }
+        }
+        self.tips = tips;
+        let q = Vector3::new(x_star[0], x_star[1], x_star[2]);
+        let v = Vector3::new(x_star[3], x_star[4], x_star[5]);
+        let (fc, _) = self.contact(grid, &q, t, theta_b);
+        let f = fc + self.unbalance_couple(t, theta_b);
+        self.state = self.nm.initial(q, v, f);
+        self.last_jump = size;
+        self.jumps += 1;
+        true
     }
 
     /// Spindle `[Fy, Mx, Mz]` (ISO, about the wheel centre) at time `t` for the

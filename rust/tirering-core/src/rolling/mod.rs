@@ -228,6 +228,8 @@ pub struct LateralSimulation {
     pub patch: crate::lateral::patch::Patch,
     /// Time steps of the whole run.
     pub steps: usize,
+    /// Shooting jumps of the lateral state.
+    pub jumps: usize,
 }
 
 /// Simulate the rolling tire with the given non-uniformities until the last
@@ -331,6 +333,9 @@ fn run(
     let mut stepper = Stepper::new(setup, nu, opts, nm, dt, q0[2])?;
     let clock = std::time::Instant::now();
     let mut st: RingState = stepper.start(q0, v0)?;
+    if let Some(lat) = stepper.lateral.as_mut() {
+        lat.begin_revolution();
+    }
 
     let nh = opts.n_harmonics.max(10);
     let mut hist_t = Vec::new();
@@ -428,6 +433,31 @@ fn run(
                 Verdict::Steady(p) => Some(p),
                 Verdict::Running => None,
             };
+            // the lateral shooting (see [`crate::lateral::LateralModel::shoot`]):
+            // only while no revolution agrees yet
+            let t = step as f64 * dt;
+            let jumped = match stepper.lateral.as_mut() {
+                Some(lat) if lat_period.is_none() && ls.agreeing == 0 => {
+                    lat.shoot(&setup.prepared.grid, ls.allowed, tire.r, t, st.q[2])
+                }
+                Some(lat) => {
+                    lat.stop_shooting();
+                    false
+                }
+                None => false,
+            };
+            if jumped {
+                ls.clear();
+                let fs = stepper.spindle(&st, t);
+                for c in 0..3 {
+                    lat_hist[c].pop();
+                    lat_belt[c].pop();
+                }
+                record_lateral(&mut lat_hist, &mut lat_belt, &stepper, &st, &fs, t);
+            }
+            if let Some(lat) = stepper.lateral.as_mut() {
+                lat.begin_revolution();
+            }
         }
         if in_plane.is_none() {
             let samples = [0, 1, 2].map(|c| &hist[c][start..start + per_rev]);
@@ -534,6 +564,7 @@ fn run(
                 node_evaluations: lat.node_evaluations,
                 patch: lat.patch().clone(),
                 steps: step,
+                jumps: lat.jumps,
             })
         }
     };
