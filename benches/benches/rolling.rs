@@ -28,6 +28,7 @@ fn benches(c: &mut Criterion) {
             mass: 0.015,
             angle: 0.0,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     };

@@ -61,10 +61,10 @@ class Tire:
     R_c: float
     k_tread_y: float = 1.0e7
     k_by: float = 6.9 * (2 * math.pi * 41.5) ** 2
-    k_bgamma: float = 0.70656 / 2 * (2 * math.pi * 53.5) ** 2
-    k_bpsi: float = 0.70656 / 2 * (2 * math.pi * 53.5) ** 2
-    I_bx: float = 0.70656 / 2
-    I_bz: float = 0.70656 / 2
+    k_bgamma: float = 6.9 * 0.32 * 0.32 / 2 * (2 * math.pi * 53.5) ** 2
+    k_bpsi: float = 6.9 * 0.32 * 0.32 / 2 * (2 * math.pi * 53.5) ** 2
+    I_bx: float = 6.9 * 0.32 * 0.32 / 2
+    I_bz: float = 6.9 * 0.32 * 0.32 / 2
     zeta_by: float = 0.04
     zeta_bgamma: float = 0.04
     zeta_bpsi: float = 0.04

@@ -188,8 +188,6 @@ impl<'a> Shooting<'a> {
     }
 }
 
-/// The error of a run whose tread really lifts off the road: it names what the user
-
 #[cfg(test)]
 mod tests {
     use super::*;

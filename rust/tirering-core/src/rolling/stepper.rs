@@ -146,6 +146,7 @@ impl<'a> TreadModulation<'a> {
     }
 }
 
+/// The error of a run whose tread really lifts off the road: it names what the user
 /// set — the largest non-uniformity (run-out, rim run-out, unbalance) — with its
 /// value and the load, rather than a made-up load.
 fn lift_off_cause(setup: &Setup, nu: &NonUniformity) -> Error {
