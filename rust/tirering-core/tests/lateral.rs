@@ -695,3 +695,41 @@ fn in_plane_answers_do_not_change_by_a_bit_with_every_lateral_source_on() {
         "{per_step}"
     );
 }
+
+#[test]
+fn the_brush_force_does_not_depend_on_the_grid_on_a_drum_in_reverse() {
+    // the tips are laid at the interpolated entry and the end cells weighted to the
+    // edges: halving the node spacing moves the mean Fy and Mz of a ply steer and a
+    // conicity by far less than the spacing over the contact length (~2 %)
+    let t = held();
+    let mut out = Vec::new();
+    for spacing in [2e-3, 1e-3] {
+        let opts = ContactOptions {
+            node_spacing: spacing,
+            machine: Machine {
+                drum_radius: Some(0.4267),
+                direction: Direction::Reverse,
+                ..Machine::FLAT
+            },
+            ..ContactOptions::default()
+        };
+        let s = Setup::new(&t, 4000.0, 30.0 / 3.6, &opts).unwrap();
+        let (_, l) = run(
+            &s,
+            &lateral(LateralSources {
+                ply_steer: constant(2e-3),
+                conicity: constant(-3e-3),
+                ..LateralSources::default()
+            }),
+        );
+        out.push((mean(&l, 0), mean(&l, 2), l.patch.length()));
+    }
+    close(out[1].0, out[0].0, 1e-3, "Fy, 2 mm vs 1 mm grid");
+    close(out[1].1, out[0].1, 2e-3, "Mz, 2 mm vs 1 mm grid");
+    close(
+        out[1].2,
+        out[0].2,
+        1e-3,
+        "contact length, 2 mm vs 1 mm grid",
+    );
+}
