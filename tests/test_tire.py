@@ -179,7 +179,14 @@ def test_tire_fields_in_another_unit_or_type_are_refused(changes, parameter, hin
 def test_tire_field_units_are_si_lengths_where_they_are_lengths():
     """The field table is the one source of units: every length field says m."""
     units = {name: unit for name, (unit, _doc) in tr.tire.FIELD_DOCS.items()}
-    assert {k for k, u in units.items() if u == "m"} == {"b", "h", "R", "h0", "R_c"}
+    assert {k for k, u in units.items() if u == "m"} == {
+        "b",
+        "h",
+        "R",
+        "h0",
+        "R_c",
+        "rim_half_width",
+    }
 
 
 def test_to_toml_into_an_unwritable_place_is_a_parameter_error(tmp_path):
