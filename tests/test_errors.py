@@ -84,7 +84,15 @@ def test_binding_input_errors_carry_parameter_value_allowed(tire, call, paramete
 
 
 FIELDS = list(tr.FIELD_DOCS)
-MAY_BE_ZERO = {"c_u", "c_v", "zeta_bx", "zeta_bz", "zeta_bt", "EI", "p0", "k_u", "k_v"}
+# SPEC §8 (zeta_* covers the lateral ones) and §13 (k_tread_y = 0: no lateral tread)
+MAY_BE_ZERO = {"c_u", "c_v", "EI", "p0", "k_u", "k_v", "k_tread_y"} | {
+    "zeta_bx",
+    "zeta_bz",
+    "zeta_bt",
+    "zeta_by",
+    "zeta_bgamma",
+    "zeta_bpsi",
+}
 
 
 def test_core_field_table_is_the_tire_and_the_spec():
