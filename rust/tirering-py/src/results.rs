@@ -114,6 +114,7 @@ impl NonUniformity {
             mass,
             angle: self.unbalance_angle,
             radius: self.unbalance_radius,
+            lateral_offset: 0.0,
         });
         CoreCase {
             runout: series(&self.runout_cos, &self.runout_sin),
@@ -121,7 +122,8 @@ impl NonUniformity {
             mounting_angle: self.mounting_angle,
             stiffness: series(&self.stiffness_cos, &self.stiffness_sin),
             unbalance,
-            counterbalance: self.counterbalance,
+            counterbalance: self.counterbalance.into(),
+            lateral: Default::default(),
         }
     }
 }

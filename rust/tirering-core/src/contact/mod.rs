@@ -40,7 +40,7 @@ pub mod prepared;
 pub mod solution;
 pub mod tread;
 
-pub use band::BandSolver;
+pub use band::{BandNodes, BandSolver};
 pub use bordered::Sensitivities;
 pub use driver::{
     Control, CoupledContact, RollingRadius, Speed, solve_contact, solve_coupled_static,
