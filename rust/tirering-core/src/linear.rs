@@ -15,6 +15,8 @@
 //! Conventions: a signal is `Re[sum_k C_k e^{i k psi}]`, psi = omega t; the harmonic
 //! amplitude is |C_k| and the phase `p_k = -arg C_k` (SPEC §7).
 
+pub mod lateral;
+
 use std::f64::consts::PI;
 
 use nalgebra::{Complex, Matrix3, Vector3};

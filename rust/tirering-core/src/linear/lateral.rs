@@ -1,0 +1,795 @@
+//! The out-of-plane half of the fast solver (SPEC §13): the lateral model linearised
+//! about the coupled static state and solved per harmonic.
+//!
+//! One-way coupling: the in-plane linear model ([`super::LinearModel`]) gives the belt's
+//! in-plane motion; the static contact of the [`Setup`] gives the patch — the active
+//! nodes j with the ISO X_j of their tread tips, their heights Z_j below the belt
+//! centre, their normal forces N_j and the interpolated edges X_e (leading) and X_x
+//! (trailing). The lateral brush with laid tips then acts on the out-of-plane belt
+//! `p = [y_b, gamma_b, psi_b]` (ISO: lateral translation, tilt about +X, yaw about +Z).
+//!
+//! **Laid tips per harmonic.** A tip at node j was laid at the leading edge when its
+//! element entered, `|phi_j - phi_e| / |omega|` earlier, at the base position of that
+//! instant: with the wheel angle `chi = |omega| t` every harmonic `e^{i k chi}` of the
+//! belt motion reaches the tip through the delay factor
+//! `D_j = e^{-i k |phi_j - phi_e|}` (independent of speed: the pattern turns with the
+//! wheel). A material source `a cos(k theta) + b sin(k theta)` sits at node j as the
+//! phasor `c_sigma e^{-i sigma k phi_j}`, `c_sigma = a + i sigma b` (sigma = -1 in
+//! reverse; theta = phi - sigma chi); an element carries its own source value from
+//! entry, so sources enter without delay.
+//!
+//! With the base path `B(X) = y_b + h_c gamma_b + X psi_b - (gamma_b + Gamma) X^2/(2 R0)
+//! + A X` (A = ply steer + machine steer, Gamma = conicity + machine camber) a node's
+//! tread deflection is `d_j = B(X_e at entry) - B(X_j now)` and its force
+//! `f_j = k'_Y ds (1 + e_y) d_j`. The resultants on the belt are
+//! `[F_cy, M_cx, M_cz] = sum_j [f_j, (y_tip,j - y_b) N_j - Z_j f_j, X_j f_j]`.
+//!
+//! **Mean.** Constant sources and the belt's static state solve the 3 x 3 balance
+//! `(K - L_0) p_0 = S_0 s_0` (the belt free; `L_0` the static lateral contact
+//! stiffness, which does not see y_b).
+//!
+//! **Harmonics.** Per order k the belt answers
+//! `(K - (k w)^2 M + i k w C + i k w G - L_k) P_k = drive_k` with the gyroscopic
+//! coupling `G` (`-I_b omega` from yaw rate into tilt, `+I_b omega` from tilt rate into
+//! yaw; omega signed), `L_k` the laid-tip contact matrix, and a drive from the
+//! harmonic sources (ply steer, conicity, lateral stiffness variation under the static
+//! deflection), the couple unbalance `(M_ux, M_uz) = (d F_uz, -d F_uX)` and the
+//! **modulation** of the static lateral deflection by the in-plane variation: the patch
+//! edges, the tip positions, h_c and N_j move with the in-plane belt motion and the
+//! run-out and stiffness patterns (their derivatives by one direct solve of the
+//! converged contact's linearisation, many right-hand sides), and the static lateral
+//! deflection (`u1` = total static steer `psi_b0 + A_0`, `u2` = total static camber
+//! `gamma_b0 + Gamma_0`, `u3 = gamma_b0`) turns that into lateral force: the way RFV
+//! couples into LFV. The trailing edge's motion adds `sigma (k'_Y R (1 + e_0)) d(X_x)
+//! dphi_x` (the leading edge adds nothing: a tip is laid undeflected).
+//!
+//! **Spindle** (ISO, about the wheel centre; the rim springs act at the belt centre):
+//! `Fy = k_by y_b + c_by y_b'`, `Mx = k_bgamma gamma_b + c_bg gamma_b' + y_b F_sz - z_b F_sy`,
+//! `Mz = k_bpsi psi_b + c_bp psi_b' + X_b F_sy - y_b F_sX` with the belt centre's ISO
+//! `X_b = -x_b` and `F_sX = -F_sx` (model axes x_b, F_sx of §5), each product
+//! linearised about the means; a two-plane counterbalance takes the couple unbalance's
+//! moments off the spindle.
+//!
+//! Every per-order quantity is built once per (setup, orders); a response is a 3 x 3
+//! complex solve per order.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Complex, DMatrix, Matrix3, SMatrix, Vector3};
+
+use crate::contact::Road;
+use crate::contact::bordered::NodeLinearisation;
+use crate::error::{Error, Result};
+use crate::linalg::Lu;
+use crate::nonuniformity::{Fourier, NonUniformity, unbalance_phasor};
+use crate::params::Tire;
+use crate::rigid_ring::RigidRing;
+use crate::setup::Setup;
+use crate::uniformity::Harmonic;
+
+use super::{BeltResponse, LinearModel};
+
+type C64 = Complex<f64>;
+
+/// Local inputs of [`NodeLinearisation`] used here (see `contact::bordered`).
+const IN_D: usize = 3;
+const IN_X: usize = 4;
+const IN_H: usize = 5;
+const IN_E: usize = 6;
+
+/// In-plane inputs of the modulation per order: the belt phasor `[x_b, z_b, theta_b]`
+/// (model axes), the assembly run-out and the normal stiffness variation (per unit
+/// `c_sigma`).
+const N_MOD: usize = 5;
+
+/// The out-of-plane belt and lateral tread of a tire (SPEC §13).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LateralBelt {
+    /// Lateral tread stiffness k'_Y per unit circumferential length (N/m^2).
+    pub k_tread_y: f64,
+    /// Lateral rim–belt spring (N/m).
+    pub k_by: f64,
+    /// Tilt rim–belt spring (N m/rad).
+    pub k_bgamma: f64,
+    /// Yaw rim–belt spring (N m/rad).
+    pub k_bpsi: f64,
+    /// Belt mass in translation (kg).
+    pub m_b: f64,
+    /// Belt inertia about X (kg m^2).
+    pub i_bx: f64,
+    /// Belt inertia about Z (kg m^2).
+    pub i_bz: f64,
+    /// Belt polar inertia about the spin axis (kg m^2): the gyroscopic coupling.
+    pub i_b: f64,
+    /// Damping ratios of the lateral, tilt and yaw modes, `c = 2 zeta sqrt(k m)`.
+    pub zeta: [f64; 3],
+}
+
+impl LateralBelt {
+    /// The SPEC §13 defaults on `tire`'s belt: FREQ_LAT 41.5 Hz, FREQ_YAW 53.5 Hz
+    /// (k_bgamma = k_bpsi), I_bx = I_bz = I_b / 2, damping ratios 0.04,
+    /// k'_Y = 1.0e7 N/m^2.
+    pub fn defaults(tire: &Tire) -> LateralBelt {
+        let i_bz = tire.i_b / 2.0;
+        let w_lat = 2.0 * PI * 41.5;
+        let w_yaw = 2.0 * PI * 53.5;
+        let k_bpsi = i_bz * w_yaw * w_yaw;
+        LateralBelt {
+            k_tread_y: 1.0e7,
+            k_by: tire.m_b * w_lat * w_lat,
+            k_bgamma: k_bpsi,
+            k_bpsi,
+            m_b: tire.m_b,
+            i_bx: i_bz,
+            i_bz,
+            i_b: tire.i_b,
+            zeta: [0.04; 3],
+        }
+    }
+
+    fn stiffness(&self) -> [f64; 3] {
+        [self.k_by, self.k_bgamma, self.k_bpsi]
+    }
+
+    fn inertia(&self, m_a: f64) -> [f64; 3] {
+        [self.m_b + m_a, self.i_bx, self.i_bz]
+    }
+
+    fn damping(&self) -> [f64; 3] {
+        let k = self.stiffness();
+        let m = self.inertia(0.0);
+        [0, 1, 2].map(|i| 2.0 * self.zeta[i] * (k[i] * m[i]).sqrt())
+    }
+
+    /// `K - nu^2 M + i nu C + i nu G` of the free belt at angular frequency `nu` (rad/s)
+    /// for the signed spin `omega`.
+    fn dynamic_matrix(&self, nu: f64, omega: f64, m_a: f64) -> Matrix3<C64> {
+        let (k, m, c) = (self.stiffness(), self.inertia(m_a), self.damping());
+        let mut a = Matrix3::from_fn(|r, col| {
+            if r == col {
+                C64::new(k[r] - nu * nu * m[r], nu * c[r])
+            } else {
+                C64::new(0.0, 0.0)
+            }
+        });
+        let g = self.i_b * omega;
+        a[(1, 2)] += C64::new(0.0, -nu * g);
+        a[(2, 1)] += C64::new(0.0, nu * g);
+        a
+    }
+
+    /// Angular frequencies (rad/s) of the undamped free tilt/yaw waves at spin `omega`:
+    /// the roots of `(k_g - I_x w^2)(k_p - I_z w^2) - (I_b omega w)^2 = 0`, ascending.
+    pub fn tilt_yaw_frequencies(&self, omega: f64) -> [f64; 2] {
+        let (a, b) = (self.i_bx * self.i_bz, self.i_b * omega);
+        // a w^4 - (k_g I_z + k_p I_x + b^2) w^2 + k_g k_p = 0
+        let p = self.k_bgamma * self.i_bz + self.k_bpsi * self.i_bx + b * b;
+        let q = self.k_bgamma * self.k_bpsi;
+        let disc = (p * p - 4.0 * a * q).max(0.0).sqrt();
+        let hi = (p + disc) / (2.0 * a);
+        let lo = q / (a * hi);
+        [lo.sqrt(), hi.sqrt()]
+    }
+}
+
+/// The out-of-plane sources of one assembly (SPEC §13), material angles theta as §6.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LateralSources {
+    /// Ply steer alpha_ps(theta): a pseudo-steer of the tread base line (rad).
+    pub ply_steer: Fourier,
+    /// Conicity gamma_c(theta): a pseudo-camber (rad).
+    pub conicity: Fourier,
+    /// Relative lateral tread-stiffness variation e_y(theta): k'_Y (1 + e_y).
+    pub stiffness: Fourier,
+    /// Machine steer misalignment alpha_m (rad), fixed to the machine.
+    pub machine_steer: f64,
+    /// Machine camber misalignment gamma_m (rad), fixed to the machine.
+    pub machine_camber: f64,
+    /// Lateral offset d (m, +Y) of the unbalance mass: the couple unbalance.
+    pub lateral_offset: f64,
+    /// Two-plane counterbalance: the couple unbalance's moments are cancelled on the rim.
+    pub two_plane: bool,
+}
+
+impl LateralSources {
+    /// True when nothing out of plane acts (the lateral answer is zero).
+    pub fn is_none(&self) -> bool {
+        self.ply_steer.is_zero()
+            && self.conicity.is_zero()
+            && self.machine_steer == 0.0
+            && self.machine_camber == 0.0
+            && self.lateral_offset == 0.0
+    }
+
+    /// The sources of the tire turned over on the rim (a rotation by pi about Z:
+    /// X -> -X, Y -> -Y, theta -> -theta): conicity changes sign, ply steer keeps it
+    /// (a steer angle about Z is unchanged by the rotation), every angle is mirrored,
+    /// the unbalance's lateral offset changes sign; the machine's own alignment stays.
+    pub fn flipped(&self) -> LateralSources {
+        let mirror = |f: &Fourier, s: f64| Fourier {
+            cos: f.cos.iter().map(|c| s * c).collect(),
+            sin: f.sin.iter().map(|c| -s * c).collect(),
+        };
+        LateralSources {
+            ply_steer: mirror(&self.ply_steer, 1.0),
+            conicity: mirror(&self.conicity, -1.0),
+            stiffness: mirror(&self.stiffness, 1.0),
+            lateral_offset: -self.lateral_offset,
+            ..self.clone()
+        }
+    }
+}
+
+/// Spindle harmonics of the out-of-plane answer, ISO axes (SPEC §13).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LateralResponse {
+    /// Mean and harmonics 1..=K of Fy (N).
+    pub fy: (f64, Vec<Harmonic>),
+    /// Mx (N m) about the wheel centre.
+    pub mx: (f64, Vec<Harmonic>),
+    /// Mz (N m) about the wheel centre.
+    pub mz: (f64, Vec<Harmonic>),
+    /// Mean belt state `[y_b, gamma_b, psi_b]`.
+    pub belt_mean: Vector3<f64>,
+    /// Belt phasors per order 1..=K.
+    pub belt_phasors: Vec<Vector3<C64>>,
+}
+
+/// The static patch of the setup, ISO X and Z of the tips.
+#[derive(Debug, Clone)]
+struct Patch {
+    /// Active nodes: (index, phi, X, Z, N).
+    nodes: Vec<(usize, f64, f64, f64, f64)>,
+    phi_e: f64,
+    x_e: f64,
+    x_x: f64,
+    z_x: f64,
+}
+
+/// Per-order terms of the lateral model.
+#[derive(Debug, Clone)]
+struct OrderTerms {
+    /// Contact force per unit belt phasor: the part proportional to `1 + e_0`.
+    l_k: Matrix3<C64>,
+    /// ... and the normal-load part (M_cx of N_j at the laid tip's offset).
+    l_n: Matrix3<C64>,
+    /// Ply steer drive per unit c_sigma: `[k-part, N-part]`.
+    ply: [Vector3<C64>; 2],
+    /// Conicity drive per unit c_sigma.
+    con: [Vector3<C64>; 2],
+    /// Modulation per unit in-plane input, per static deflection u1, u2, u3, `[k, N]`.
+    modulation: [[SMatrix<C64, 3, N_MOD>; 2]; 3],
+}
+
+/// The lateral fast model of one (tire, load, speed, machine).
+#[derive(Debug, Clone)]
+pub struct LateralModel {
+    /// Signed spin (rad/s).
+    pub omega: f64,
+    /// The belt and tread out of plane.
+    pub belt: LateralBelt,
+    tire: Tire,
+    orders: Vec<OrderTerms>,
+    /// Nominal R_e (the unbalance radius by default).
+    effective_radius: f64,
+    /// The setup's static in-plane belt state.
+    q0: Vector3<f64>,
+}
+
+/// Derivatives of the patch with respect to one real in-plane input.
+#[derive(Debug, Clone, Default)]
+struct PatchChange {
+    /// dN_j per active node (the patch's order).
+    n: Vec<f64>,
+    /// dX_j, dZ_j per active node.
+    x: Vec<f64>,
+    z: Vec<f64>,
+    /// dh_c.
+    h_c: f64,
+    /// dX_e and dphi_x.
+    x_e: f64,
+    phi_x: f64,
+}
+
+impl LateralModel {
+    /// Build the lateral model about `setup`'s static state for orders 0..=n_orders.
+    pub fn new(setup: &Setup, n_orders: usize, belt: &LateralBelt) -> Result<LateralModel> {
+        crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_ORDERS)?;
+        crate::error::non_negative("k_tread_y", belt.k_tread_y)?;
+        let tire = setup.tire;
+        let grid = setup.prepared.grid;
+        let road = Road::at_belt(
+            setup.loaded_radius,
+            setup.effective_radius,
+            &setup.q0,
+            tire.r,
+            setup.prepared.machine.drum_radius,
+        );
+        let problem = setup.prepared.problem(tire.r);
+        let state = &setup.state;
+        let sigma = setup.omega.signum();
+        let r0 = tire.free_radius();
+        let h_c = road.distance;
+        let kappa = belt.k_tread_y * tire.r * grid.dphi;
+        let n = grid.len;
+        let first = state.active.iter().position(|&a| a);
+        let last = state.active.iter().rposition(|&a| a);
+        let (Some(first), Some(last)) = (first, last) else {
+            return Err(Error::invalid("load", setup.load, "a contact patch"));
+        };
+        if first == 0 || last == n - 1 {
+            return Err(Error::invalid("window", grid.phi(0), "a patch inside the window"));
+        }
+        let lin: Vec<NodeLinearisation> = (0..n)
+            .map(|j| problem.linearisation(&road, j, &state.u[j]))
+            .collect();
+        let tip = |phi: f64| {
+            let (x, d) = road.tip(phi);
+            (-x, -d)
+        };
+        let active: Vec<usize> = (first..=last).filter(|&j| state.active[j]).collect();
+        let (phi_e, phi_x) = (setup.solution.phi_entry, setup.solution.phi_exit);
+        let patch = Patch {
+            nodes: active
+                .iter()
+                .map(|&j| {
+                    let phi = grid.phi(j);
+                    let (x, z) = tip(phi);
+                    (j, phi, x, z, lin[j].resultant[1])
+                })
+                .collect(),
+            phi_e,
+            x_e: tip(phi_e).0,
+            x_x: tip(phi_x).0,
+            z_x: tip(phi_x).1,
+        };
+
+        // --- direct derivatives of the converged contact (active set held) ---
+        let na = active.len();
+        let mut a = DMatrix::<f64>::identity(3 * na, 3 * na);
+        for (ia, &ja) in active.iter().enumerate() {
+            let h = lin[ja].d_q.fixed_columns::<3>(0).into_owned();
+            for (ib, &jb) in active.iter().enumerate() {
+                let mut blk = a.fixed_view_mut::<3, 3>(3 * ia, 3 * ib);
+                blk -= h * problem.kernel.block(ja, jb);
+            }
+        }
+        let lu = Lu::new(&a);
+        // columns: belt z_b, x_b, theta_b; then per order k: run-out cos, sin,
+        // stiffness cos, sin
+        let n_cols = 3 + 4 * (n_orders + 1);
+        // local input change per node and column: (input index, value) pairs
+        let local = |j: usize, col: usize| -> [(usize, f64); 2] {
+            let phi = grid.phi(j);
+            match col {
+                0 => [(IN_D, 1.0), (IN_D, 0.0)],
+                1 => [(IN_X, -1.0), (IN_X, 0.0)],
+                2 => {
+                    let (dx, dd) = road.tip_slope(phi);
+                    [(IN_X, -tire.r * dx), (IN_D, -tire.r * dd)]
+                }
+                _ => {
+                    let c = col - 3;
+                    let (k, kind) = (c / 4, c % 4);
+                    let (s, co) = (k as f64 * phi).sin_cos();
+                    let v = if kind % 2 == 0 { co } else { s };
+                    let input = if kind < 2 { IN_H } else { IN_E };
+                    [(input, v), (input, 0.0)]
+                }
+            }
+        };
+        let mut rhs = DMatrix::<f64>::zeros(3 * na, n_cols);
+        for (ia, &j) in active.iter().enumerate() {
+            for col in 0..n_cols {
+                for (input, v) in local(j, col) {
+                    for r in 0..3 {
+                        rhs[(3 * ia + r, col)] += lin[j].d_q[(r, input)] * v;
+                    }
+                }
+            }
+        }
+        let dq = lu.solve_matrix(&rhs).ok_or_else(|| Error::NoConvergence {
+            what: "lateral linear model (singular contact Jacobian)".into(),
+            iterations: 0,
+            residual: f64::INFINITY,
+        })?;
+        // displacement change at node j for column col
+        let du = |j: usize, col: usize| -> Vector3<f64> {
+            let mut u = Vector3::zeros();
+            for (ib, &jb) in active.iter().enumerate() {
+                let q = Vector3::new(dq[(3 * ib, col)], dq[(3 * ib + 1, col)], dq[(3 * ib + 2, col)]);
+                u += problem.kernel.block(j, jb) * q;
+            }
+            u
+        };
+        let gap0 = |j: usize| {
+            let (us, _) = problem.kinematics(&road, j, &state.u[j]);
+            us - problem.tread.h_local[j]
+        };
+        let d_gap = |j: usize, col: usize, u: &Vector3<f64>| -> f64 {
+            let l = &lin[j];
+            let mut g = l.d_gap[0] * u[0] + l.d_gap[1] * u[1] + l.d_gap[2] * u[2];
+            for (input, v) in local(j, col) {
+                g += l.d_gap[input] * v;
+            }
+            g
+        };
+        let forward = sigma > 0.0;
+        let changes: Vec<PatchChange> = (0..n_cols)
+            .map(|col| {
+                let n_ch = active
+                    .iter()
+                    .map(|&j| {
+                        let u = du(j, col);
+                        let l = &lin[j];
+                        let mut v = (0..3).map(|c| l.d_resultant[(1, c)] * u[c]).sum::<f64>();
+                        for (input, x) in local(j, col) {
+                            v += l.d_resultant[(1, input)] * x;
+                        }
+                        v
+                    })
+                    .collect();
+                // interpolated edges: phi_lo = phi_{first-1} + t dphi, t = g0/(g0 - g1)
+                let edge_change = |clear: usize, touching: usize| -> f64 {
+                    let (g0, g1) = (gap0(clear), gap0(touching));
+                    let dg0 = d_gap(clear, col, &du(clear, col));
+                    let dg1 = d_gap(touching, col, &du(touching, col));
+                    (g0 * dg1 - g1 * dg0) / ((g0 - g1) * (g0 - g1))
+                };
+                let dphi_lo = edge_change(first - 1, first) * grid.dphi;
+                let dphi_hi = -edge_change(last + 1, last) * grid.dphi;
+                let (dphi_e, dphi_x) = if forward {
+                    (dphi_lo, dphi_hi)
+                } else {
+                    (dphi_hi, dphi_lo)
+                };
+                // tips: X = -x_tip, Z = -D; the belt columns move the road
+                let tip_change = |phi: f64, dphi: f64| -> (f64, f64) {
+                    let (dx, dd) = road.tip_slope(phi);
+                    let ds = setup.effective_radius * dphi;
+                    let (x, d) = match col {
+                        0 => (dx * ds, 1.0 + dd * ds),
+                        1 => (-1.0 + dx * ds, dd * ds),
+                        2 => (dx * (ds - tire.r), dd * (ds - tire.r)),
+                        _ => (dx * ds, dd * ds),
+                    };
+                    (-x, -d)
+                };
+                let (x, z): (Vec<f64>, Vec<f64>) = active
+                    .iter()
+                    .map(|&j| tip_change(grid.phi(j), 0.0))
+                    .unzip();
+                PatchChange {
+                    n: n_ch,
+                    x,
+                    z,
+                    h_c: if col == 0 { 1.0 } else { 0.0 },
+                    x_e: tip_change(phi_e, dphi_e).0,
+                    phi_x: dphi_x,
+                }
+            })
+            .collect();
+
+        let orders = (0..=n_orders)
+            .map(|k| order_terms(k, sigma, &patch, &changes, kappa, grid.dphi, h_c, r0))
+            .collect();
+        Ok(LateralModel {
+            omega: setup.omega,
+            belt: *belt,
+            tire,
+            orders,
+            effective_radius: setup.effective_radius,
+            q0: setup.q0,
+        })
+    }
+
+    /// Orders available (1..=n_orders).
+    pub fn n_orders(&self) -> usize {
+        self.orders.len() - 1
+    }
+
+    /// The out-of-plane spindle answer for one assembly: the in-plane model `inplane`
+    /// (built on the same setup) gives the in-plane belt motion that modulates the
+    /// patch; `held`: the belt held stiff out of plane (p = 0; the answer is then the
+    /// contact's resultants on the belt).
+    pub fn response(
+        &self,
+        inplane: &LinearModel,
+        nu: &NonUniformity,
+        src: &LateralSources,
+        held: bool,
+    ) -> Result<LateralResponse> {
+        let ib = inplane.belt_response(nu)?;
+        self.response_to(&ib, nu, src, held)
+    }
+
+    /// [`LateralModel::response`] for a given in-plane belt response.
+    pub fn response_to(
+        &self,
+        ib: &BeltResponse,
+        nu: &NonUniformity,
+        src: &LateralSources,
+        held: bool,
+    ) -> Result<LateralResponse> {
+        for (name, f) in [
+            ("ply_steer", &src.ply_steer),
+            ("conicity", &src.conicity),
+            ("lateral_stiffness_variation", &src.stiffness),
+        ] {
+            f.validate(name)?;
+        }
+        let sigma = self.omega.signum();
+        let w = self.omega.abs();
+        let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
+        let ring = RigidRing::new(&self.tire, m_a, r_ua);
+        let runout = nu.assembly_runout();
+        let cs = |f: &Fourier, k: usize| -> C64 {
+            let a = f.cos.get(k).copied().unwrap_or(0.0);
+            let b = if k == 0 {
+                0.0
+            } else {
+                f.sin.get(k).copied().unwrap_or(0.0)
+            };
+            C64::new(a, sigma * b)
+        };
+        let scale = 1.0 + cs(&src.stiffness, 0).re;
+        let a0 = cs(&src.ply_steer, 0).re + src.machine_steer;
+        let g0 = cs(&src.conicity, 0).re + src.machine_camber;
+        let kmat = Matrix3::from_diagonal(&Vector3::from(self.belt.stiffness()));
+        // --- mean ---
+        let t0 = &self.orders[0];
+        let l0 = (t0.l_k * C64::new(scale, 0.0) + t0.l_n).map(|z| z.re);
+        let s0 = ((t0.ply[0] * C64::new(scale * a0, 0.0) + t0.ply[1] * C64::new(a0, 0.0))
+            + (t0.con[0] * C64::new(scale * g0, 0.0) + t0.con[1] * C64::new(g0, 0.0)))
+        .map(|z| z.re);
+        let p_static = if held {
+            Vector3::zeros()
+        } else {
+            (kmat - l0).lu().solve(&s0).ok_or_else(|| {
+                Error::invalid("k_by", self.belt.k_by, "a regular lateral belt stiffness")
+            })?
+        };
+        let u = [p_static[2] + a0, p_static[1] + g0, p_static[1]];
+        let modulate = |t: &OrderTerms, inputs: &SMatrix<C64, N_MOD, 1>| -> Vector3<C64> {
+            let mut f = Vector3::zeros();
+            for (i, ui) in u.iter().enumerate() {
+                let m = t.modulation[i][0] * C64::new(scale, 0.0) + t.modulation[i][1];
+                f += (m * inputs) * C64::new(*ui, 0.0);
+            }
+            f
+        };
+        let dq_mean = ib.mean - self.q0;
+        // the in-plane means move the static patch (order 0)
+        let mean_inputs = SMatrix::<C64, N_MOD, 1>::from_column_slice(&[
+            C64::new(dq_mean[0], 0.0),
+            C64::new(dq_mean[1], 0.0),
+            C64::new(dq_mean[2], 0.0),
+            cs(&runout, 0),
+            cs(&nu.stiffness, 0),
+        ]);
+        let f_mean = s0 + modulate(t0, &mean_inputs).map(|z| z.re);
+        let p_mean = if held {
+            Vector3::zeros()
+        } else {
+            (kmat - l0).lu().solve(&f_mean).ok_or_else(|| {
+                Error::invalid("k_by", self.belt.k_by, "a regular lateral belt stiffness")
+            })?
+        };
+        let contact_mean = f_mean + l0 * p_mean;
+        // --- harmonics ---
+        let unb = unbalance_phasor(m_a, r_ua, self.omega, theta_a);
+        let d = src.lateral_offset;
+        let couple = Vector3::new(C64::new(0.0, 0.0), unb[1] * d, unb[0] * d);
+        let mut phasors = Vec::with_capacity(self.n_orders());
+        let mut contact = Vec::with_capacity(self.n_orders());
+        for k in 1..=self.n_orders() {
+            let t = &self.orders[k];
+            let x = ib.phasors[k - 1];
+            let inputs = SMatrix::<C64, N_MOD, 1>::from_column_slice(&[
+                x[0],
+                x[1],
+                x[2],
+                cs(&runout, k),
+                cs(&nu.stiffness, k),
+            ]);
+            let (ca, cg, ce) = (
+                cs(&src.ply_steer, k),
+                cs(&src.conicity, k),
+                cs(&src.stiffness, k),
+            );
+            let sc = C64::new(scale, 0.0);
+            let mut f = (t.ply[0] * sc + t.ply[1]) * ca
+                + (t.con[0] * sc + t.con[1]) * cg
+                + (t.ply[0] * C64::new(u[0], 0.0) + t.con[0] * C64::new(u[1], 0.0)) * ce
+                + modulate(t, &inputs);
+            let l = t.l_k * sc + t.l_n;
+            let p = if held {
+                Vector3::zeros()
+            } else {
+                let nu_k = k as f64 * w;
+                let mut rhs = f;
+                if k == 1 {
+                    rhs += couple;
+                }
+                (self.belt.dynamic_matrix(nu_k, self.omega, m_a) - l)
+                    .lu()
+                    .solve(&rhs)
+                    .ok_or_else(|| {
+                        Error::invalid("speed", w, "away from an undamped belt resonance")
+                    })?
+            };
+            f += l * p;
+            phasors.push(p);
+            contact.push(f);
+        }
+        // --- spindle ---
+        let (kb, cb) = (self.belt.stiffness(), self.belt.damping());
+        let fs_mean = ring.stiffness.component_mul(&ib.mean);
+        let (fy0, mx0, mz0) = if held {
+            (contact_mean[0], contact_mean[1], contact_mean[2])
+        } else {
+            let fy = kb[0] * p_mean[0];
+            (
+                fy,
+                kb[1] * p_mean[1] + p_mean[0] * fs_mean[1] - ib.mean[1] * fy,
+                kb[2] * p_mean[2] - ib.mean[0] * fy + p_mean[0] * fs_mean[0],
+            )
+        };
+        let mut hy = Vec::with_capacity(self.n_orders());
+        let mut hx = Vec::with_capacity(self.n_orders());
+        let mut hz = Vec::with_capacity(self.n_orders());
+        for k in 1..=self.n_orders() {
+            let nu_k = k as f64 * w;
+            let (fy, mx, mz) = if held {
+                let f = contact[k - 1];
+                (f[0], f[1], f[2])
+            } else {
+                let p = phasors[k - 1];
+                let x = ib.phasors[k - 1];
+                let mut fs = Vector3::from_fn(|r, _| {
+                    x[r] * C64::new(ring.stiffness[r], nu_k * ring.damping[r])
+                });
+                if k == 1 && m_a > 0.0 && nu.counterbalance {
+                    fs -= unb;
+                }
+                let spring = |i: usize| p[i] * C64::new(kb[i], nu_k * cb[i]);
+                let fy = spring(0);
+                let mut mx =
+                    spring(1) + p[0] * fs_mean[1] + fs[1] * p_mean[0] - x[1] * fy0 - fy * ib.mean[1];
+                let mut mz =
+                    spring(2) - x[0] * fy0 - fy * ib.mean[0] + p[0] * fs_mean[0] + fs[0] * p_mean[0];
+                if k == 1 && src.two_plane {
+                    mx -= couple[1];
+                    mz -= couple[2];
+                }
+                (fy, mx, mz)
+            };
+            hy.push(harmonic(k, fy));
+            hx.push(harmonic(k, mx));
+            hz.push(harmonic(k, mz));
+        }
+        Ok(LateralResponse {
+            fy: (fy0, hy),
+            mx: (mx0, hx),
+            mz: (mz0, hz),
+            belt_mean: p_mean,
+            belt_phasors: phasors,
+        })
+    }
+}
+
+/// The §7 harmonic of phasor `z` (`Re[z e^{i k chi}]`).
+fn harmonic(k: usize, z: C64) -> Harmonic {
+    Harmonic {
+        order: k,
+        amplitude: z.norm(),
+        phase: (-z.arg()).rem_euclid(2.0 * PI),
+    }
+}
+
+/// The per-order terms (module docs): order k's delay factors over the patch.
+#[allow(clippy::too_many_arguments)]
+fn order_terms(
+    k: usize,
+    sigma: f64,
+    patch: &Patch,
+    changes: &[PatchChange],
+    kappa: f64,
+    dphi: f64,
+    h_c: f64,
+    r0: f64,
+) -> OrderTerms {
+    let kf = k as f64;
+    let x_e = patch.x_e;
+    let b = |x: f64| Vector3::new(1.0, h_c - x * x / (2.0 * r0), x);
+    let be = b(x_e);
+    let mut l_k = Matrix3::<C64>::zeros();
+    let mut l_n = Matrix3::<C64>::zeros();
+    let mut ply = [Vector3::<C64>::zeros(); 2];
+    let mut con = [Vector3::<C64>::zeros(); 2];
+    let delays: Vec<C64> = patch
+        .nodes
+        .iter()
+        .map(|&(_, phi, ..)| C64::from_polar(1.0, -kf * (phi - patch.phi_e).abs()))
+        .collect();
+    for (&(_, phi, x, z, n), &dj) in patch.nodes.iter().zip(&delays) {
+        let w = Vector3::new(1.0, -z, x);
+        let bj = b(x);
+        for c in 0..3 {
+            let dd = dj * be[c] - bj[c];
+            for r in 0..3 {
+                l_k[(r, c)] += dd * (kappa * w[r]);
+            }
+            let dn = dj * be[c] - if c == 0 { 1.0 } else { 0.0 };
+            l_n[(1, c)] += dn * n;
+        }
+        let m = C64::from_polar(1.0, -sigma * kf * phi);
+        let (aj, bj2) = (x_e - x, (x_e * x_e - x * x) / (2.0 * r0));
+        for r in 0..3 {
+            ply[0][r] += m * (kappa * w[r] * aj);
+            con[0][r] -= m * (kappa * w[r] * bj2);
+        }
+        ply[1][1] += m * (n * x_e);
+        con[1][1] -= m * (n * x_e * x_e / (2.0 * r0));
+    }
+    // modulation: the belt columns 0..3 at every order, the pattern columns of order k
+    let mut modulation = [[SMatrix::<C64, 3, N_MOD>::zeros(); 2]; 3];
+    let mut column = |input: usize, ch: &PatchChange, weight: C64| {
+        // [u][k/N] 3-vectors of this real column
+        let mut out = [[Vector3::<C64>::zeros(); 2]; 3];
+        for (i, (&(_, _phi, x, z, n), &dj)) in patch.nodes.iter().zip(&delays).enumerate() {
+            let w = Vector3::new(1.0, -z, x);
+            let (dx, dz, dn) = (ch.x[i], ch.z[i], ch.n[i]);
+            // tread deflection change per u1, u2, u3
+            let dd = [
+                dj * ch.x_e - dx,
+                -(dj * (x_e * ch.x_e) - x * dx) / r0,
+                (dj - 1.0) * ch.h_c,
+            ];
+            for (u, d) in dd.iter().enumerate() {
+                out[u][0] += w.map(|v| C64::new(v * kappa, 0.0)) * *d;
+            }
+            // the static force at moved tips: M_x -dZ f0, M_z dX f0
+            let (aj, bj2) = (x_e - x, (x_e * x_e - x * x) / (2.0 * r0));
+            let lever = Vector3::new(0.0, -dz, dx) * kappa;
+            out[0][0] += lever.map(|v| C64::new(v * aj, 0.0));
+            out[1][0] -= lever.map(|v| C64::new(v * bj2, 0.0));
+            // normal-load part: the laid tip's offset changes, and N_j changes
+            out[0][1][1] += dj * (ch.x_e * n) + x_e * dn;
+            out[1][1][1] += -(dj * (x_e * ch.x_e * n)) / r0 - x_e * x_e / (2.0 * r0) * dn;
+            out[2][1][1] += dj * (ch.h_c * n) + h_c * dn;
+        }
+        // the trailing edge
+        let edge = sigma * kappa / dphi * ch.phi_x;
+        let we = Vector3::new(1.0, -patch.z_x, patch.x_x);
+        let (ax, bx) = (x_e - patch.x_x, (x_e * x_e - patch.x_x * patch.x_x) / (2.0 * r0));
+        out[0][0] += we.map(|v| C64::new(v * edge * ax, 0.0));
+        out[1][0] -= we.map(|v| C64::new(v * edge * bx, 0.0));
+        for (u, per) in out.iter().enumerate() {
+            for (part, v) in per.iter().enumerate() {
+                for r in 0..3 {
+                    modulation[u][part][(r, input)] += v[r] * weight;
+                }
+            }
+        }
+    };
+    for c in 0..3 {
+        // belt columns: z_b, x_b, theta_b -> inputs [x_b, z_b, theta_b]
+        let input = [1, 0, 2][c];
+        column(input, &changes[c], C64::new(1.0, 0.0));
+    }
+    let base = 3 + 4 * k;
+    // a pattern a cos + b sin enters as c_sigma (cos column - i sigma sin column)
+    let along = C64::new(0.0, -sigma);
+    column(3, &changes[base], C64::new(1.0, 0.0));
+    column(3, &changes[base + 1], along);
+    column(4, &changes[base + 2], C64::new(1.0, 0.0));
+    column(4, &changes[base + 3], along);
+    OrderTerms {
+        l_k,
+        l_n,
+        ply,
+        con,
+        modulation,
+    }
+}
