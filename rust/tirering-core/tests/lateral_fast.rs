@@ -1,5 +1,14 @@
 //! The lateral fast solver (SPEC §13) against closed forms and independent
-//! calculations.
+//! calculations: the brush cornering stiffness and trail, conicity, their load
+//! scaling, lateral stiffness variation under ply steer, couple unbalance against the
+//! gyroscopic two-degree-of-freedom belt, the splitting of the tilt/yaw waves, the
+//! belt's relaxation of a varying source against a time-stepped reference written
+//! here, the patch modulation against central differences of contact solves, the
+//! mirror and flip rules, and the in-plane fast solver left alone.
+//!
+//! Node sums meet the closed forms' integrals up to the trailing edge's partial node:
+//! an error of order (node spacing / contact length), ~1 % at the default 2 mm and
+//! 0.1-0.2 % at 0.5 mm, where the closed forms are checked.
 
 use std::f64::consts::PI;
 
@@ -58,31 +67,6 @@ fn conicity(gamma: f64) -> LateralSources {
         conicity: Fourier::harmonic(0, gamma, 0.0),
         ..LateralSources::default()
     }
-}
-
-#[test]
-fn explore() {
-    let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
-    for spacing in [2e-3, 1e-3, 5e-4] {
-        let c = case(4000.0, 5.0, None, Direction::Forward, spacing, &belt);
-        let sol = &c.setup.solution;
-        let l = sol.contact_length;
-        let re = sol.effective_radius;
-        let kr = belt.k_tread_y * tire.r / re;
-        let alpha = 0.01;
-        let r = run(&c, &ply(alpha), true);
-        let closed = kr * alpha * l * l / 2.0;
-        println!("{spacing} L {l} fy {} closed {closed} rel {}", r.fy.0, r.fy.0 / closed - 1.0);
-        let a = l / 2.0;
-        let g = 0.01;
-        let r = run(&c, &conicity(g), true);
-        let closed = -2.0 / 3.0 * kr * g * a * a * a / tire.free_radius();
-        println!("   con fy {} closed {closed} rel {}", r.fy.0, r.fy.0 / closed - 1.0);
-        let free = run(&c, &ply(alpha), false);
-        println!("   free fy {} ratio {}", free.fy.0, free.fy.0 / run(&c, &ply(alpha), true).fy.0);
-    }
-    let _ = (PI, C64::new(0.0, 0.0));
 }
 
 /// An independent reference: the lateral model stepped in time on the setup's static
@@ -145,7 +129,7 @@ fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformit
     };
     let total = revolutions * per_rev;
     let mut out = [Vec::new(), Vec::new(), Vec::new()];
-    for n in 1..=total {
+    for n in 1..total {
         let t = n as f64 * dt;
         // transport one node in the running direction, lay the entering tip
         if sigma > 0.0 {
@@ -171,7 +155,6 @@ fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformit
             if j == entry {
                 known += laid_old;
                 row -= b(x_e) * lam;
-                l[(1, 0)] -= 0.0;
                 // N part of the laid tip
                 e[1] += nf[j] * laid_old;
                 let nb = b(x_e) * (-lam * nf[j]);
@@ -196,7 +179,7 @@ fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformit
         p = pn;
         v = vn;
         a = an;
-        if n > total - per_rev {
+        if n >= total - per_rev && n < total {
             let fy = kk[0] * p[0] + cc[0] * v[0];
             let fsz = tire.k_bz * s.q0[1];
             let fsx = tire.k_bx * s.q0[0];
@@ -235,26 +218,334 @@ fn window_case(load: f64, kmh: f64, direction: Direction, belt: &LateralBelt) ->
     }
 }
 
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs())
+}
+
+/// The patch of a case as the closed forms see it: k_r, the edges X_e (leading) and
+/// X_x (trailing), a = L / 2.
+fn patch(c: &Case, belt: &LateralBelt) -> (f64, f64, f64, f64) {
+    let s = &c.setup;
+    let road = tirering_core::contact::Road::at_belt(
+        s.loaded_radius,
+        s.effective_radius,
+        &s.q0,
+        s.tire.r,
+        s.prepared.machine.drum_radius,
+    );
+    let kr = belt.k_tread_y * s.tire.r / s.effective_radius;
+    let x_e = -road.tip(s.solution.phi_entry).0;
+    let x_x = -road.tip(s.solution.phi_exit).0;
+    (kr, x_e, x_x, s.solution.contact_length / 2.0)
+}
+
+const FINE: f64 = 5e-4;
+
 #[test]
-fn explore_stepped() {
+fn brush_cornering_stiffness_and_trail_with_the_belt_held() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let alpha = 0.01;
+    let mut signs = Vec::new();
+    for direction in [Direction::Forward, Direction::Reverse] {
+        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
+        let (kr, x_e, x_x, _) = patch(&c, &belt);
+        let l = c.setup.solution.contact_length;
+        let r = run(&c, &ply(alpha), true);
+        // F_y = k_r alpha L^2 / 2 (forward), the X-mirror in reverse
+        let sign = (x_e - x_x).signum();
+        let fy = sign * kr * alpha * l * l / 2.0;
+        assert!(close(r.fy.0, fy, 2e-3), "{direction:?} Fy {} closed {fy}", r.fy.0);
+        // M_z = k_r alpha int X (X_e - X) dX over the patch (dX > 0)
+        let prim = |x: f64| x_e * x * x / 2.0 - x * x * x / 3.0;
+        let mz = kr * alpha * (prim(x_e.max(x_x)) - prim(x_e.min(x_x)));
+        assert!(close(r.mz.0, mz, 5e-3), "{direction:?} Mz {} closed {mz}", r.mz.0);
+        // the trail: L/6 behind the patch centre (the centre of pressure of a
+        // triangle)
+        let centre = (x_e + x_x) / 2.0;
+        let trail = centre - r.mz.0 / r.fy.0;
+        assert!(close(trail, sign * l / 6.0, 1e-2), "trail {trail}");
+        signs.push((r.fy.0, r.mx.0, r.mz.0));
+    }
+    // reverse: Fy and Mx change sign, Mz does not
+    let (f, b) = (signs[0], signs[1]);
+    assert!(f.0 > 0.0 && b.0 < 0.0 && close(f.0, -b.0, 1e-2));
+    assert!(f.1 * b.1 < 0.0 && close(f.1, -b.1, 1e-2));
+    assert!(f.2 < 0.0 && b.2 < 0.0 && close(f.2, b.2, 2e-2));
+}
+
+#[test]
+fn conicity_force_same_in_reverse_opposite_when_flipped() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let r0 = tire.r + tire.h0;
+    let gamma = 0.01;
+    let mut out = Vec::new();
+    for direction in [Direction::Forward, Direction::Reverse] {
+        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
+        let (kr, x_e, x_x, a) = patch(&c, &belt);
+        let r = run(&c, &conicity(gamma), true);
+        // symmetric patch: -(2/3) k_r gamma a^3 / R0; the model's own (slightly
+        // off-centre) edges: -k_r gamma / (2 R0) |int (X_e^2 - X^2) dX|
+        let symmetric = -2.0 / 3.0 * kr * gamma * a.powi(3) / r0;
+        let prim = |x: f64| x_e * x_e * x - x * x * x / 3.0;
+        let exact = -kr * gamma / (2.0 * r0) * (prim(x_e) - prim(x_x)).abs();
+        assert!(close(r.fy.0, exact, 2e-3), "{direction:?} {} {exact}", r.fy.0);
+        assert!(close(r.fy.0, symmetric, 5e-3), "{direction:?} {} {symmetric}", r.fy.0);
+        assert!(r.fy.0 < 0.0, "a top leaning to -Y pushes toward -Y");
+        let flipped = run(&c, &conicity(gamma).flipped(), true);
+        assert!(close(flipped.fy.0, -r.fy.0, 1e-12));
+        assert!(close(flipped.mx.0, -r.mx.0, 1e-12));
+        assert!(close(flipped.mz.0, -r.mz.0, 1e-12));
+        out.push((r.fy.0, r.mx.0, r.mz.0));
+    }
+    // reverse: Fy, Mx keep their sign, Mz changes it
+    let (f, b) = (out[0], out[1]);
+    assert!(close(f.0, b.0, 1e-2) && close(f.1, b.1, 1e-2), "{f:?} {b:?}");
+    assert!(f.2 * b.2 < 0.0, "{f:?} {b:?}");
+}
+
+#[test]
+fn ply_steer_and_conicity_scale_with_a_squared_and_a_cubed() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let at = |load: f64| {
+        let c = case(load, 5.0, None, Direction::Forward, FINE, &belt);
+        let (kr, .., a) = patch(&c, &belt);
+        (kr, a, run(&c, &ply(0.01), true).fy.0, run(&c, &conicity(0.01), true).fy.0)
+    };
+    let (k3, a3, p3, c3) = at(3000.0);
+    let (k6, a6, p6, c6) = at(6000.0);
+    let (ply_ratio, con_ratio) = (p6 / p3, c6 / c3);
+    let q = a6 / a3;
+    assert!(close(ply_ratio, k6 / k3 * q * q, 4e-3), "{ply_ratio} {q}");
+    assert!(close(con_ratio, k6 / k3 * q * q * q, 4e-3), "{con_ratio} {q}");
+    // they do scale differently: a^3 against a^2
+    assert!(q > 1.2 && close(con_ratio / ply_ratio, q, 5e-3), "{q}");
+}
+
+#[test]
+fn lateral_stiffness_variation_under_ply_steer_is_patch_weighted() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let (alpha, eps, theta1) = (0.01, 0.05, 0.6);
+    for direction in [Direction::Forward, Direction::Reverse] {
+        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
+        let (kr, x_e, x_x, _) = patch(&c, &belt);
+        let src = LateralSources {
+            ply_steer: Fourier::harmonic(0, alpha, 0.0),
+            stiffness: Fourier::harmonic(1, eps, theta1),
+            ..LateralSources::default()
+        };
+        let r = run(&c, &src, true);
+        // the element at road position X sits at phi = -(X + shift) / R_e and
+        // theta = phi - sigma chi: e_y there is Re[eps e^{i theta1} ...]; its first
+        // harmonic in chi is k_r alpha eps |int (X_e - X) e^{-i sigma phi(X)} dX|
+        let s = &c.setup;
+        let shift = -s.q0[0] - tire.r * s.q0[2];
+        let sigma = s.omega.signum();
+        let n = 2000;
+        let h = (x_x - x_e) / n as f64;
+        let mut z = C64::new(0.0, 0.0);
+        for i in 0..=n {
+            let x = x_e + h * i as f64;
+            let phi = -(x + shift) / s.effective_radius;
+            let w = if i == 0 || i == n { 0.5 } else { 1.0 };
+            z += C64::from_polar(w * (x_e - x) * h.abs(), -sigma * phi);
+        }
+        // a cos(theta - theta1) = Re[eps e^{-i theta1} e^{i theta}], theta = phi - sigma chi
+        let c_sigma = C64::from_polar(eps, sigma * theta1);
+        let phasor = z * c_sigma * (kr * alpha);
+        let h1 = r.fy.1[0];
+        assert!(close(h1.amplitude, phasor.norm(), 3e-3), "{direction:?} {} {}", h1.amplitude, phasor.norm());
+        let phase = (-phasor.arg()).rem_euclid(2.0 * PI);
+        assert!((h1.phase - phase).abs() < 3e-3, "{direction:?} {} {phase}", h1.phase);
+        // quasi-static: the weight makes it k_r alpha eps L^2/2 times ~0.99
+        let l = c.setup.solution.contact_length;
+        let ratio = h1.amplitude / (kr * alpha * eps * l * l / 2.0);
+        assert!(ratio > 0.98 && ratio < 1.002, "{ratio}");
+    }
+}
+
+#[test]
+fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
+    use tirering_core::nonuniformity::Unbalance;
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt {
+        k_tread_y: 0.0,
+        ..LateralBelt::defaults(&tire)
+    };
+    let r0 = tire.r + tire.h0;
+    let (m_a, theta_a, d) = (0.015, 0.7, 0.06);
+    let nu = NonUniformity {
+        unbalance: Some(Unbalance {
+            mass: m_a,
+            angle: theta_a,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    };
+    let src = LateralSources {
+        lateral_offset: d,
+        ..LateralSources::default()
+    };
+    for kmh in [60.0, 120.0, 200.0] {
+        let c = case(4000.0, kmh, None, Direction::Forward, 2e-3, &belt);
+        let r = c.lateral.response(&c.inplane, &nu, &src, false).unwrap();
+        let s = &c.setup;
+        let ds = tire.r * s.prepared.grid.dphi;
+        let h_c = s.loaded_radius + s.q0[1];
+        let mut fz = 0.0;
+        let mut curvature = 0.0;
+        for j in 0..s.prepared.grid.len {
+            if s.state.active[j] {
+                let n = s.solution.line_load[j] * ds;
+                let x = s.effective_radius * s.prepared.grid.phi(j) - s.q0[0] - tire.r * s.q0[2];
+                fz += n;
+                curvature += n * x * x / (2.0 * r0);
+            }
+        }
+        // tilt (gamma) and yaw (psi) of the belt, e^{i chi}, nu = omega
+        let w = s.omega;
+        let cg = 2.0 * belt.zeta[1] * (belt.k_bgamma * belt.i_bx).sqrt();
+        let cp = 2.0 * belt.zeta[2] * (belt.k_bpsi * belt.i_bz).sqrt();
+        let kg = belt.k_bgamma - (fz * h_c - curvature);
+        let a11 = C64::new(kg - w * w * belt.i_bx, w * cg);
+        let a12 = C64::new(0.0, -w * belt.i_b * w);
+        let a21 = C64::new(0.0, w * belt.i_b * w);
+        let a22 = C64::new(belt.k_bpsi - w * w * belt.i_bz, w * cp);
+        // the mass's centrifugal force at angle theta_a + chi, ISO: F_Z = -F cos,
+        // F_X = -F sin; the couple (d F_Z, -d F_X)
+        let f = m_a * s.effective_radius * w * w;
+        let e = C64::from_polar(f, theta_a);
+        let (mx_u, mz_u) = (-e * d, C64::new(0.0, -1.0) * e * d);
+        let det = a11 * a22 - a12 * a21;
+        let gam = (mx_u * a22 - a12 * mz_u) / det;
+        let psi = (a11 * mz_u - a21 * mx_u) / det;
+        let mx = gam * C64::new(belt.k_bgamma, w * cg);
+        let mz = psi * C64::new(belt.k_bpsi, w * cp);
+        for (name, got, want) in [("Mx", r.mx.1[0], mx), ("Mz", r.mz.1[0], mz)] {
+            let phase = (-want.arg()).rem_euclid(2.0 * PI);
+            eprintln!("couple {kmh} {name}: {} {} vs {} {phase}", got.amplitude, got.phase, want.norm());
+            assert!(close(got.amplitude, want.norm(), 2e-3), "{kmh} {name}");
+            assert!((got.phase - phase).abs() < 2e-3, "{kmh} {name}");
+        }
+        assert!(r.fy.1[0].amplitude < 1e-9 * r.mx.1[0].amplitude, "y_b stays 0");
+    }
+}
+
+#[test]
+fn tilt_and_yaw_waves_split_with_speed_keeping_their_product() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt {
+        zeta: [0.0; 3],
+        ..LateralBelt::defaults(&tire)
+    };
+    let product = belt.k_bgamma * belt.k_bpsi / (belt.i_bx * belt.i_bz);
+    let mut last_gap = -1.0;
+    for omega in [0.0, 50.0, 100.0, 200.0, -150.0] {
+        let [lo, hi] = belt.tilt_yaw_frequencies(omega);
+        assert!(close((lo * hi).powi(2), product, 1e-12), "{omega}");
+        // the roots of the belt's own dynamic matrix
+        for w in [lo, hi] {
+            let a = belt.dynamic_matrix(w, omega, 0.0);
+            let det = a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)];
+            assert!(det.norm() < 1e-9 * (belt.k_bgamma * belt.k_bpsi), "{omega} {w}");
+        }
+        if omega >= 0.0 {
+            assert!(hi - lo > last_gap, "the waves split as the spin grows");
+            last_gap = hi - lo;
+        }
+    }
+}
+
+#[test]
+fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
     use tirering_core::nonuniformity::Unbalance;
     use tirering_core::uniformity::harmonics;
     let tire = Tire::paper_205_55r16();
     let belt = LateralBelt::defaults(&tire);
+    let unbalance = NonUniformity {
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 0.8,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    };
     let cases: Vec<(f64, Direction, LateralSources, NonUniformity)> = vec![
-        (5.0, Direction::Forward, LateralSources { ply_steer: Fourier::harmonic(1, 0.01, 0.3), ..Default::default() }, NonUniformity::uniform()),
-        (60.0, Direction::Reverse, LateralSources { ply_steer: Fourier::harmonic(0, 0.003, 0.0), conicity: Fourier::harmonic(2, 0.01, 0.7), ..Default::default() }, NonUniformity::uniform()),
-        (120.0, Direction::Forward, LateralSources { ply_steer: Fourier::harmonic(0, 0.003, 0.0), stiffness: Fourier::harmonic(1, 0.1, -0.4), ..Default::default() }, NonUniformity::uniform()),
-        (120.0, Direction::Forward, LateralSources { lateral_offset: 0.05, ..Default::default() }, NonUniformity { unbalance: Some(Unbalance { mass: 0.015, angle: 0.8, radius: None }), ..NonUniformity::uniform() }),
+        (
+            5.0,
+            Direction::Forward,
+            LateralSources {
+                ply_steer: Fourier::harmonic(1, 0.01, 0.3),
+                ..Default::default()
+            },
+            NonUniformity::uniform(),
+        ),
+        (
+            60.0,
+            Direction::Reverse,
+            LateralSources {
+                ply_steer: Fourier::harmonic(0, 0.003, 0.0),
+                conicity: Fourier::harmonic(2, 0.01, 0.7).add(&Fourier::harmonic(1, 0.004, -1.0)),
+                ..Default::default()
+            },
+            NonUniformity::uniform(),
+        ),
+        (
+            120.0,
+            Direction::Forward,
+            LateralSources {
+                ply_steer: Fourier::harmonic(0, 0.003, 0.0),
+                stiffness: Fourier::harmonic(1, 0.01, -0.4),
+                machine_camber: 0.002,
+                ..Default::default()
+            },
+            NonUniformity::uniform(),
+        ),
+        (
+            160.0,
+            Direction::Reverse,
+            LateralSources {
+                lateral_offset: 0.05,
+                two_plane: true,
+                ply_steer: Fourier::harmonic(1, 0.002, 2.0),
+                ..Default::default()
+            },
+            unbalance,
+        ),
     ];
     for (kmh, dir, src, nu) in cases {
         let c = window_case(4000.0, kmh, dir, &belt);
         let fast = c.lateral.response(&c.inplane, &nu, &src, false).unwrap();
         let revs = 3 + (kmh / 5.0) as usize;
         let (per_rev, out) = stepped(&c, &belt, &src, &nu, revs);
-        for (i, (name, f)) in [("fy", &fast.fy), ("mx", &fast.mx), ("mz", &fast.mz)].into_iter().enumerate() {
-            let (mean, h) = harmonics(&out[i], per_rev, 3);
-            println!("{kmh} {dir:?} {name}: mean {:.6} vs {:.6}; H1 {:.6} {:.5} vs {:.6} {:.5}; H2 {:.6} vs {:.6}", f.0, mean, f.1[0].amplitude, f.1[0].phase, h[0].amplitude, h[0].phase, f.1[1].amplitude, h[1].amplitude);
+        for (i, f) in [&fast.fy, &fast.mx, &fast.mz].into_iter().enumerate() {
+            let (mean, h) = harmonics(&out[i], per_rev, 2);
+            let scale = f.1.iter().map(|x| x.amplitude).fold(f.0.abs(), f64::max);
+            // second order in the stiffness variation (1 %) is left out of the fast
+            // solver: 1e-4 of the answer
+            assert!((f.0 - mean).abs() < 1e-4 * scale, "{kmh} {i} mean {} {mean}", f.0);
+            for k in 0..2 {
+                let (a, b) = (f.1[k], h[k]);
+                let za = C64::from_polar(a.amplitude, -a.phase);
+                let zb = C64::from_polar(b.amplitude, -b.phase);
+                assert!((za - zb).norm() < 2e-4 * scale, "{kmh} {i} H{} {a:?} {b:?}", k + 1);
+            }
         }
     }
+    // the relaxation (SPEC §13): a first-order ply steer at walking speed gives ~0.71 of
+    // the constant ply steer's Fy with the belt free, 0.997 with it held
+    let c = case(4000.0, 5.0, None, Direction::Forward, 2e-3, &belt);
+    let varying = LateralSources {
+        ply_steer: Fourier::harmonic(1, 0.01, 0.3),
+        ..Default::default()
+    };
+    let free = run(&c, &varying, false).fy.1[0].amplitude / run(&c, &ply(0.01), false).fy.0;
+    let held = run(&c, &varying, true).fy.1[0].amplitude / run(&c, &ply(0.01), true).fy.0;
+    eprintln!("relaxation: free {free}, held {held}");
+    assert!((0.69..0.73).contains(&free), "{free}");
+    assert!((held - 0.997).abs() < 1.5e-3, "{held}");
 }

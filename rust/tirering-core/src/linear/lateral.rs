@@ -142,8 +142,8 @@ impl LateralBelt {
     }
 
     /// `K - nu^2 M + i nu C + i nu G` of the free belt at angular frequency `nu` (rad/s)
-    /// for the signed spin `omega`.
-    fn dynamic_matrix(&self, nu: f64, omega: f64, m_a: f64) -> Matrix3<C64> {
+    /// for the signed spin `omega`, an unbalance mass `m_a` in translation.
+    pub fn dynamic_matrix(&self, nu: f64, omega: f64, m_a: f64) -> Matrix3<C64> {
         let (k, m, c) = (self.stiffness(), self.inertia(m_a), self.damping());
         let mut a = Matrix3::from_fn(|r, col| {
             if r == col {
