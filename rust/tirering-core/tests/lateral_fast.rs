@@ -549,3 +549,244 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
     assert!((0.69..0.73).contains(&free), "{free}");
     assert!((held - 0.997).abs() < 1.5e-3, "{held}");
 }
+
+/// The static lateral balance written out on a contact solution (the belt free):
+/// node sums with the trailing edge's partial node taken as continuous (relative to
+/// `phi_x_ref`), the belt on its springs, the spindle products about the wheel centre
+/// with the in-plane belt at `q` (model axes). Returns spindle `[Fy, Mx, Mz]`.
+fn static_lateral(
+    c: &Case,
+    belt: &LateralBelt,
+    sol: &tirering_core::contact::ContactSolution,
+    q: &nalgebra::Vector3<f64>,
+    src: &LateralSources,
+    phi_x_ref: f64,
+) -> [f64; 3] {
+    use nalgebra::{Matrix3, Vector3};
+    let s = &c.setup;
+    let tire = s.tire;
+    let grid = s.prepared.grid;
+    let road = tirering_core::contact::Road::at_belt(s.loaded_radius, s.effective_radius, q, tire.r, s.prepared.machine.drum_radius);
+    let r0 = tire.r + tire.h0;
+    let h_c = road.distance;
+    let ds = tire.r * grid.dphi;
+    let e0 = src.stiffness.eval(0.0);
+    let kap = belt.k_tread_y * ds * (1.0 + e0);
+    let (a, g) = (src.ply_steer.eval(0.0) + src.machine_steer, src.conicity.eval(0.0) + src.machine_camber);
+    let sigma = s.omega.signum();
+    let x_e = -road.tip(sol.phi_entry).0;
+    let (x_x, z_x) = {
+        let (x, d) = road.tip(sol.phi_exit);
+        (-x, -d)
+    };
+    let force = |p: &Vector3<f64>| -> Vector3<f64> {
+        let base = |x: f64| p[0] + h_c * p[1] + x * p[2] - (p[1] + g) * x * x / (2.0 * r0) + a * x;
+        let laid = base(x_e);
+        let mut f = Vector3::zeros();
+        for j in 0..grid.len {
+            if !sol.active[j] {
+                continue;
+            }
+            let (x, d) = road.tip(grid.phi(j));
+            let (x, z) = (-x, -d);
+            let fj = kap * (laid - base(x));
+            let n = sol.line_load[j] * ds;
+            f += Vector3::new(fj, (laid - p[0]) * n - z * fj, x * fj);
+        }
+        let edge = sigma * kap / grid.dphi * (laid - base(x_x)) * (sol.phi_exit - phi_x_ref);
+        f + Vector3::new(edge, -z_x * edge, x_x * edge)
+    };
+    let f0 = force(&Vector3::zeros());
+    let mut l = Matrix3::zeros();
+    for i in 0..3 {
+        let e = Vector3::from_fn(|r, _| if r == i { 1.0 } else { 0.0 });
+        l.set_column(i, &(force(&e) - f0));
+    }
+    let k = Matrix3::from_diagonal(&Vector3::new(belt.k_by, belt.k_bgamma, belt.k_bpsi));
+    let p = (k - l).lu().solve(&f0).unwrap();
+    let fy = belt.k_by * p[0];
+    let (fsx, fsz) = (tire.k_bx * q[0], tire.k_bz * q[1]);
+    [fy, belt.k_bgamma * p[1] + p[0] * fsz - q[1] * fy, belt.k_bpsi * p[2] - q[0] * fy + p[0] * fsx]
+}
+
+#[test]
+fn patch_modulation_matches_central_differences_of_contact_solves() {
+    use tirering_core::contact::{Control, RollingRadius, TipShift, solve_prepared};
+    use tirering_core::nonuniformity::{tread_normal_spring, tread_thickness};
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let src = LateralSources {
+        ply_steer: Fourier::harmonic(0, 0.004, 0.0),
+        conicity: Fourier::harmonic(0, -0.006, 0.0),
+        machine_steer: 0.001,
+        ..LateralSources::default()
+    };
+    for (drum, direction) in [(None, Direction::Forward), (Some(0.4267), Direction::Reverse)] {
+        let c = case(4000.0, 80.0, drum, direction, 2e-3, &belt);
+        let s = &c.setup;
+        let ds = tire.r * s.prepared.grid.dphi;
+        // a uniform run-out (input 0) and a uniform tread-stiffness change (input 1)
+        for (input, step) in [(0usize, 2e-6), (1usize, 2e-4)] {
+            let nu_of = |h: f64| NonUniformity {
+                runout: if input == 0 { Fourier::harmonic(0, h, 0.0) } else { Fourier::zero() },
+                stiffness: if input == 1 { Fourier::harmonic(0, h, 0.0) } else { Fourier::zero() },
+                ..NonUniformity::uniform()
+            };
+            let fast = |h: f64| {
+                let r = c.lateral.response(&c.inplane, &nu_of(h), &src, false).unwrap();
+                [r.fy.0, r.mx.0, r.mz.0]
+            };
+            let reference = |h: f64| {
+                let q = c.inplane.belt_response(&nu_of(h)).unwrap().mean;
+                let mut p = s.prepared.clone();
+                for j in 0..s.prepared.grid.len {
+                    if input == 0 {
+                        p.tread.h_local[j] = tread_thickness(tire.h0, h);
+                    } else {
+                        p.tread.k_n[j] = tread_normal_spring(tire.k_tread_n, ds, h);
+                    }
+                }
+                let sol = solve_prepared(
+                    &p,
+                    &tire,
+                    Control::LoadedRadius(s.loaded_radius + q[1]),
+                    RollingRadius::Given(s.effective_radius),
+                    TipShift::of_belt(&q, tire.r),
+                    &s.options,
+                    &mut s.state.clone(),
+                )
+                .unwrap();
+                assert_eq!(sol.active, s.solution.active, "the active set holds");
+                static_lateral(&c, &belt, &sol, &q, &src, s.solution.phi_exit)
+            };
+            let (f0, fp) = (fast(0.0), fast(step));
+            let (rp, rm) = (reference(step), reference(-step));
+            let r0 = reference(0.0);
+            for i in 0..3 {
+                // the mean itself, and its change with the in-plane input
+                assert!(close(f0[i], r0[i], 1e-9), "{drum:?} {i}: {} {}", f0[i], r0[i]);
+                let slope_fast = (fp[i] - f0[i]) / step;
+                let slope_ref = (rp[i] - rm[i]) / (2.0 * step);
+                assert!(close(slope_fast, slope_ref, 1e-4), "{drum:?} {input} {i}: {slope_fast:e} {slope_ref:e}");
+            }
+        }
+    }
+}
+
+fn mirrored(f: &Fourier, s: f64) -> Fourier {
+    Fourier {
+        cos: f.cos.iter().map(|c| s * c).collect(),
+        sin: f.sin.iter().map(|c| -s * c).collect(),
+    }
+}
+
+#[test]
+fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
+    use tirering_core::nonuniformity::Unbalance;
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 2e-4, 0.4).add(&Fourier::harmonic(2, 5e-5, -0.3)),
+        stiffness: Fourier::harmonic(1, 0.02, 1.1),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 2.0,
+            radius: None,
+        }),
+        counterbalance: true,
+        ..NonUniformity::uniform()
+    };
+    let src = LateralSources {
+        ply_steer: Fourier::harmonic(0, 0.002, 0.0).add(&Fourier::harmonic(1, 0.001, 0.5)),
+        conicity: Fourier::harmonic(0, 0.004, 0.0).add(&Fourier::harmonic(2, 0.002, -0.8)),
+        stiffness: Fourier::harmonic(1, 0.03, 0.2),
+        machine_steer: 0.0007,
+        machine_camber: -0.001,
+        lateral_offset: 0.04,
+        two_plane: false,
+    };
+    // the X-mirror: ply steer and machine steer change sign (y = alpha X), conicity,
+    // camber, e_y and the offset d keep it, every angle theta -> -theta
+    let nu_m = NonUniformity {
+        runout: mirrored(&nu.runout, 1.0),
+        stiffness: mirrored(&nu.stiffness, 1.0),
+        unbalance: nu.unbalance.map(|u| Unbalance { angle: -u.angle, ..u }),
+        ..nu.clone()
+    };
+    let src_m = LateralSources {
+        ply_steer: mirrored(&src.ply_steer, -1.0),
+        conicity: mirrored(&src.conicity, 1.0),
+        stiffness: mirrored(&src.stiffness, 1.0),
+        machine_steer: -src.machine_steer,
+        ..src.clone()
+    };
+    for drum in [None, Some(0.4267)] {
+        let f = case(4000.0, 90.0, drum, Direction::Forward, 2e-3, &belt);
+        let r = case(4000.0, 90.0, drum, Direction::Reverse, 2e-3, &belt);
+        let a = f.lateral.response(&f.inplane, &nu, &src, false).unwrap();
+        let b = r.lateral.response(&r.inplane, &nu_m, &src_m, false).unwrap();
+        // Fy, Mx keep; Mz changes sign; the wheel angle counts in the running direction
+        for (x, y, s) in [(&a.fy, &b.fy, 1.0), (&a.mx, &b.mx, 1.0), (&a.mz, &b.mz, -1.0)] {
+            let scale = x.1.iter().map(|h| h.amplitude).fold(x.0.abs(), f64::max);
+            assert!((x.0 - s * y.0).abs() < 1e-7 * scale, "{drum:?} mean {} {}", x.0, y.0);
+            for (hx, hy) in x.1.iter().zip(&y.1) {
+                let zx = C64::from_polar(hx.amplitude, -hx.phase);
+                let zy = C64::from_polar(hy.amplitude, -hy.phase) * s;
+                assert!((zx - zy).norm() < 1e-7 * scale, "{drum:?} {hx:?} {hy:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn without_lateral_sources_the_in_plane_solver_is_untouched() {
+    use tirering_core::linalg::factorisations;
+    use tirering_core::nonuniformity::Unbalance;
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let opts = ContactOptions::default();
+    let setup = Setup::new(&tire, 4000.0, 100.0 / 3.6, &opts).unwrap();
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 2e-4, 0.4),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 1.0,
+            radius: None,
+        }),
+        ..NonUniformity::uniform()
+    };
+    let count = |f: &dyn Fn()| {
+        let before = factorisations().0;
+        f();
+        factorisations().0 - before
+    };
+    let alone = LinearModel::new(&setup, 5).unwrap();
+    let work_alone = count(&|| {
+        LinearModel::new(&setup, 5).unwrap();
+    });
+    let first = alone.response(&nu).unwrap();
+    let lateral = LateralModel::new(&setup, 5, &belt).unwrap();
+    let beside = LinearModel::new(&setup, 5).unwrap();
+    let work_beside = count(&|| {
+        LinearModel::new(&setup, 5).unwrap();
+    });
+    assert_eq!(work_alone, work_beside);
+    // bit for bit
+    assert_eq!(first, beside.response(&nu).unwrap());
+    // the lateral answer of an assembly without out-of-plane sources is exactly zero
+    let r = lateral
+        .response(&beside, &nu, &LateralSources::default(), false)
+        .unwrap();
+    assert!(LateralSources::default().is_none());
+    for x in [&r.fy, &r.mx, &r.mz] {
+        assert_eq!(x.0, 0.0);
+        assert!(x.1.iter().all(|h| h.amplitude == 0.0));
+    }
+    // a response factorises nothing
+    assert_eq!(
+        count(&|| {
+            lateral.response(&beside, &nu, &LateralSources::default(), false).unwrap();
+        }),
+        0
+    );
+}
