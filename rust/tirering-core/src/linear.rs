@@ -293,6 +293,12 @@ impl LinearModel {
     /// Spindle-force harmonics for one set of non-uniformities (first order in them).
     pub fn response(&self, nu: &NonUniformity) -> Result<LinearResponse> {
         let belt = self.belt_response(nu)?;
+        self.response_of(&belt, nu)
+    }
+
+    /// [`LinearModel::response`] from the belt's motion `belt` (of
+    /// [`LinearModel::belt_response`] for the same `nu`).
+    pub fn response_of(&self, belt: &BeltResponse, nu: &NonUniformity) -> Result<LinearResponse> {
         let w = self.omega.abs();
         let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
         let ring = RigidRing::new(&self.tire, m_a, r_ua);
@@ -335,30 +341,11 @@ impl LinearModel {
             (mean[c], h)
         };
         let (fx, fz, my) = (harm(0), harm(1), harm(2));
-        // overall peak-to-peak of the harmonic sum on 360 points (36 per period of
-        // H10), by phasor rotation
-        let pp = |h: &Vec<Harmonic>| {
-            let n = 360;
-            let mut z: Vec<C64> = h
-                .iter()
-                .map(|x| C64::from_polar(x.amplitude, -x.phase))
-                .collect();
-            let rot: Vec<C64> = h
-                .iter()
-                .map(|x| C64::from_polar(1.0, 2.0 * PI * x.order as f64 / n as f64))
-                .collect();
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for _ in 0..n {
-                let v: f64 = z.iter().map(|c| c.re).sum();
-                lo = lo.min(v);
-                hi = hi.max(v);
-                for (c, r) in z.iter_mut().zip(&rot) {
-                    *c *= r;
-                }
-            }
-            hi - lo
-        };
-        let peak_to_peak = [pp(&fx.1), pp(&fz.1), pp(&my.1)];
+        let peak_to_peak = [
+            peak_to_peak(&fx.1),
+            peak_to_peak(&fz.1),
+            peak_to_peak(&my.1),
+        ];
         Ok(LinearResponse {
             fx,
             fz,
@@ -366,6 +353,30 @@ impl LinearModel {
             peak_to_peak,
         })
     }
+}
+
+/// Overall peak-to-peak of a harmonic sum over one revolution, on 360 points (36 per
+/// period of H10), by phasor rotation.
+fn peak_to_peak(h: &[Harmonic]) -> f64 {
+    let n = 360;
+    let mut z: Vec<C64> = h
+        .iter()
+        .map(|x| C64::from_polar(x.amplitude, -x.phase))
+        .collect();
+    let rot: Vec<C64> = h
+        .iter()
+        .map(|x| C64::from_polar(1.0, 2.0 * PI * x.order as f64 / n as f64))
+        .collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for _ in 0..n {
+        let v: f64 = z.iter().map(|c| c.re).sum();
+        lo = lo.min(v);
+        hi = hi.max(v);
+        for (c, r) in z.iter_mut().zip(&rot) {
+            *c *= r;
+        }
+    }
+    hi - lo
 }
 
 /// The linear model as a first-order expansion in relative changes of some tire fields:
@@ -394,46 +405,12 @@ impl Expansion {
         fields: &[String],
         opts: &crate::contact::ContactOptions,
     ) -> Result<Expansion> {
-        // The perturbed setups keep the base's node angles: the node count follows R
-        // (the coarsest spacing within `node_spacing`), and a central difference that
-        // straddles a change of it differentiates the discretisation, not the tire (the
-        // paper tire sits on one, 128 intervals exactly: the H1 of Fz jumps by 0.4 N,
-        // and the derivative in R came out 10-15x too large). So the spacing is scaled
-        // with R.
-        let model = |t: &crate::params::Tire| -> Result<LinearModel> {
-            let scaled = crate::contact::ContactOptions {
-                node_spacing: opts.node_spacing * t.r / tire.r,
-                ..*opts
-            };
-            let grid = |o: &crate::contact::ContactOptions, r: f64| {
-                crate::flexibility::Grid::window(o.window, o.node_spacing, r).map(|g| g.len)
-            };
-            let same = grid(&scaled, t.r).ok() == Some(grid(opts, tire.r)?);
-            LinearModel::new(
-                &Setup::new(t, load, speed, if same { &scaled } else { opts })?,
-                n_orders,
-            )
-        };
-        let base = model(tire)?;
-        let mut derivatives = Vec::with_capacity(fields.len());
-        for name in fields {
-            let v = tire.get(name).ok_or_else(|| {
-                Error::invalid(
-                    "tire_scatter",
-                    f64::NAN,
-                    format!("a Tire field, not `{name}`"),
-                )
-            })?;
-            let (mut up, mut down) = (*tire, *tire);
-            up.set(name, v * (1.0 + Self::STEP))?;
-            down.set(name, v * (1.0 - Self::STEP))?;
-            let mut d = model(&up)?;
-            d.add_scaled(-1.0, &model(&down)?);
-            let h = 2.0 * Self::STEP;
-            let mut scaled = d.clone();
-            scaled.add_scaled(1.0 / h - 1.0, &d);
-            derivatives.push(scaled);
-        }
+        let (base, derivatives) = expand(
+            tire,
+            fields,
+            |t| LinearModel::new(&expansion_setup(tire, t, load, speed, opts)?, n_orders),
+            LinearModel::add_scaled,
+        )?;
         Ok(Expansion {
             base,
             fields: fields.to_vec(),
@@ -457,4 +434,61 @@ impl Expansion {
         }
         Ok(m)
     }
+}
+
+/// The setup of `t` for an expansion about `tire` at `load` (N), `speed` (m/s).
+///
+/// The perturbed setups keep the base's node angles: the node count follows R (the
+/// coarsest spacing within `node_spacing`), and a central difference that straddles a
+/// change of it differentiates the discretisation, not the tire (the paper tire sits
+/// on one, 128 intervals exactly: the H1 of Fz jumps by 0.4 N, and the derivative in R
+/// came out 10-15x too large). So the spacing is scaled with R.
+fn expansion_setup(
+    tire: &crate::params::Tire,
+    t: &crate::params::Tire,
+    load: f64,
+    speed: f64,
+    opts: &crate::contact::ContactOptions,
+) -> Result<Setup> {
+    let scaled = crate::contact::ContactOptions {
+        node_spacing: opts.node_spacing * t.r / tire.r,
+        ..*opts
+    };
+    let grid = |o: &crate::contact::ContactOptions, r: f64| {
+        crate::flexibility::Grid::window(o.window, o.node_spacing, r).map(|g| g.len)
+    };
+    let same = grid(&scaled, t.r).ok() == Some(grid(opts, tire.r)?);
+    Setup::new(t, load, speed, if same { &scaled } else { opts })
+}
+
+/// A model `model(tire)` and its derivatives in relative changes of `fields`, by
+/// central differences (relative step [`Expansion::STEP`]); `add_scaled(m, a, other)`
+/// is `m += a * other` over every expanded number.
+fn expand<M: Clone>(
+    tire: &crate::params::Tire,
+    fields: &[String],
+    model: impl Fn(&crate::params::Tire) -> Result<M>,
+    add_scaled: impl Fn(&mut M, f64, &M),
+) -> Result<(M, Vec<M>)> {
+    let base = model(tire)?;
+    let mut derivatives = Vec::with_capacity(fields.len());
+    for name in fields {
+        let v = tire.get(name).ok_or_else(|| {
+            Error::invalid(
+                "tire_scatter",
+                f64::NAN,
+                format!("a Tire field, not `{name}`"),
+            )
+        })?;
+        let (mut up, mut down) = (*tire, *tire);
+        up.set(name, v * (1.0 + Expansion::STEP))?;
+        down.set(name, v * (1.0 - Expansion::STEP))?;
+        let mut d = model(&up)?;
+        add_scaled(&mut d, -1.0, &model(&down)?);
+        let h = 2.0 * Expansion::STEP;
+        let mut scaled = d.clone();
+        add_scaled(&mut scaled, 1.0 / h - 1.0, &d);
+        derivatives.push(scaled);
+    }
+    Ok((base, derivatives))
 }

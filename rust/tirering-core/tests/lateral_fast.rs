@@ -790,3 +790,43 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
         0
     );
 }
+
+#[test]
+fn first_order_expansion_tracks_fresh_models() {
+    use tirering_core::linear::lateral::LateralExpansion;
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let opts = ContactOptions::default();
+    let (load, speed) = (4500.0, 110.0 / 3.6);
+    let fields = vec!["k_tread_n".to_string(), "k_bz".to_string()];
+    let exp = LateralExpansion::new(&tire, load, speed, 3, &fields, &opts, &belt).unwrap();
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 3e-4, 0.2),
+        ..NonUniformity::uniform()
+    };
+    let src = LateralSources {
+        ply_steer: Fourier::harmonic(0, 0.003, 0.0),
+        conicity: Fourier::harmonic(0, 0.004, 0.0).add(&Fourier::harmonic(1, 0.002, 1.0)),
+        ..LateralSources::default()
+    };
+    for f in [[0.0, 0.0], [0.03, -0.02]] {
+        let (inplane, lateral) = exp.model(&f).unwrap();
+        let (_, got) = lateral.responses(&inplane, &nu, &src).unwrap();
+        let mut t = tire;
+        t.k_tread_n *= 1.0 + f[0];
+        t.k_bz *= 1.0 + f[1];
+        let setup = Setup::new(&t, load, speed, &opts).unwrap();
+        let fresh = LateralModel::new(&setup, 3, &belt)
+            .unwrap()
+            .response(&LinearModel::new(&setup, 3).unwrap(), &nu, &src, false)
+            .unwrap();
+        // second order in f: ~1e-3 of the answer
+        let tol = if f[0] == 0.0 { 1e-12 } else { 2e-3 };
+        for (a, b) in [(&got.fy, &fresh.fy), (&got.mx, &fresh.mx), (&got.mz, &fresh.mz)] {
+            assert!(close(a.0, b.0, tol), "{f:?} mean {} {}", a.0, b.0);
+            let (ha, hb) = (a.1[0], b.1[0]);
+            assert!(close(ha.amplitude, hb.amplitude, tol), "{f:?} {ha:?} {hb:?}");
+            assert!((ha.phase - hb.phase).abs() < tol.max(1e-9), "{f:?} {ha:?} {hb:?}");
+        }
+    }
+}

@@ -67,7 +67,7 @@ use crate::rigid_ring::RigidRing;
 use crate::setup::Setup;
 use crate::uniformity::Harmonic;
 
-use super::{BeltResponse, LinearModel};
+use super::{BeltResponse, Expansion, LinearModel, LinearResponse, expand, expansion_setup};
 
 type C64 = Complex<f64>;
 
@@ -229,6 +229,8 @@ pub struct LateralResponse {
     pub mx: (f64, Vec<Harmonic>),
     /// Mz (N m) about the wheel centre.
     pub mz: (f64, Vec<Harmonic>),
+    /// Overall peak-to-peak of fy, mx, mz over one revolution (from the harmonics).
+    pub peak_to_peak: [f64; 3],
     /// Mean belt state `[y_b, gamma_b, psi_b]`.
     pub belt_mean: Vector3<f64>,
     /// Belt phasors per order 1..=K.
@@ -488,6 +490,43 @@ impl LateralModel {
         self.orders.len() - 1
     }
 
+    /// `self + a * other` for every number of the model (spin, R_e, the static state,
+    /// every order's terms), the tire and belt kept: a first-order expansion's step.
+    fn add_scaled(&mut self, a: f64, other: &LateralModel) {
+        let ac = C64::new(a, 0.0);
+        self.omega += a * other.omega;
+        self.effective_radius += a * other.effective_radius;
+        self.q0 += other.q0 * a;
+        for (x, y) in self.orders.iter_mut().zip(&other.orders) {
+            x.l_k += y.l_k * ac;
+            x.l_n += y.l_n * ac;
+            for i in 0..2 {
+                x.ply[i] += y.ply[i] * ac;
+                x.con[i] += y.con[i] * ac;
+            }
+            for (mx, my) in x.modulation.iter_mut().zip(&y.modulation) {
+                for i in 0..2 {
+                    mx[i] += my[i] * ac;
+                }
+            }
+        }
+    }
+
+    /// The in-plane and out-of-plane answers of one assembly from one in-plane belt
+    /// response.
+    pub fn responses(
+        &self,
+        inplane: &LinearModel,
+        nu: &NonUniformity,
+        src: &LateralSources,
+    ) -> Result<(LinearResponse, LateralResponse)> {
+        let belt = inplane.belt_response(nu)?;
+        Ok((
+            inplane.response_of(&belt, nu)?,
+            self.response_to(&belt, nu, src, false)?,
+        ))
+    }
+
     /// The out-of-plane spindle answer for one assembly: the in-plane model `inplane`
     /// (built on the same setup) gives the in-plane belt motion that modulates the
     /// patch; `held`: the belt held stiff out of plane (p = 0; the answer is then the
@@ -668,7 +707,13 @@ impl LateralModel {
             hx.push(harmonic(k, mx));
             hz.push(harmonic(k, mz));
         }
+        let peak_to_peak = [
+            super::peak_to_peak(&hy),
+            super::peak_to_peak(&hx),
+            super::peak_to_peak(&hz),
+        ];
         Ok(LateralResponse {
+            peak_to_peak,
             fy: (fy0, hy),
             mx: (mx0, hx),
             mz: (mz0, hz),
@@ -791,5 +836,65 @@ fn order_terms(
         ply,
         con,
         modulation,
+    }
+}
+
+/// The in-plane [`Expansion`] with the lateral model expanded beside it, from the same
+/// setups: `(LinearModel, LateralModel)` for relative changes of some tire fields.
+#[derive(Debug, Clone)]
+pub struct LateralExpansion {
+    /// The in-plane expansion.
+    pub inplane: Expansion,
+    base: LateralModel,
+    derivatives: Vec<LateralModel>,
+}
+
+impl LateralExpansion {
+    /// Expand about `tire` at `load` (N), travel speed `speed` (m/s), in `fields`.
+    pub fn new(
+        tire: &Tire,
+        load: f64,
+        speed: f64,
+        n_orders: usize,
+        fields: &[String],
+        opts: &crate::contact::ContactOptions,
+        belt: &LateralBelt,
+    ) -> Result<LateralExpansion> {
+        let (base, derivatives) = expand(
+            tire,
+            fields,
+            |t| {
+                let setup = expansion_setup(tire, t, load, speed, opts)?;
+                Ok((
+                    LinearModel::new(&setup, n_orders)?,
+                    LateralModel::new(&setup, n_orders, belt)?,
+                ))
+            },
+            |m: &mut (LinearModel, LateralModel), a, o: &(LinearModel, LateralModel)| {
+                m.0.add_scaled(a, &o.0);
+                m.1.add_scaled(a, &o.1);
+            },
+        )?;
+        let (lat_derivatives, in_derivatives) = derivatives.into_iter().map(|(a, b)| (b, a)).unzip();
+        Ok(LateralExpansion {
+            inplane: Expansion {
+                base: base.0,
+                fields: fields.to_vec(),
+                derivatives: in_derivatives,
+            },
+            base: base.1,
+            derivatives: lat_derivatives,
+        })
+    }
+
+    /// The expanded models for relative changes `f` (one per field) of the tire.
+    pub fn model(&self, f: &[f64]) -> Result<(LinearModel, LateralModel)> {
+        let inplane = self.inplane.model(f)?;
+        let mut lateral = self.base.clone();
+        for (d, &fi) in self.derivatives.iter().zip(f) {
+            lateral.add_scaled(fi, d);
+        }
+        lateral.tire = inplane.tire;
+        Ok((inplane, lateral))
     }
 }
