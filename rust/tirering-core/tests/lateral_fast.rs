@@ -425,11 +425,13 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
         let psi = (a11 * mz_u - a21 * mx_u) / det;
         let mx = gam * C64::new(belt.k_bgamma, w * cg);
         let mz = psi * C64::new(belt.k_bpsi, w * cp);
+        // measured within 6e-5 in amplitude and 4e-4 rad in phase (200 km/h): the
+        // closed form leaves out the yaw's lever on the normal load, sum N_j X_j psi_b
+        // (the centre of pressure a few mm off the wheel centre)
         for (name, got, want) in [("Mx", r.mx.1[0], mx), ("Mz", r.mz.1[0], mz)] {
             let phase = (-want.arg()).rem_euclid(2.0 * PI);
-            eprintln!("couple {kmh} {name}: {} {} vs {} {phase}", got.amplitude, got.phase, want.norm());
-            assert!(close(got.amplitude, want.norm(), 2e-3), "{kmh} {name}");
-            assert!((got.phase - phase).abs() < 2e-3, "{kmh} {name}");
+            assert!(close(got.amplitude, want.norm(), 1e-3), "{kmh} {name}");
+            assert!((got.phase - phase).abs() < 1e-3, "{kmh} {name}");
         }
         assert!(r.fy.1[0].amplitude < 1e-9 * r.mx.1[0].amplitude, "y_b stays 0");
     }
@@ -545,7 +547,6 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
     };
     let free = run(&c, &varying, false).fy.1[0].amplitude / run(&c, &ply(0.01), false).fy.0;
     let held = run(&c, &varying, true).fy.1[0].amplitude / run(&c, &ply(0.01), true).fy.0;
-    eprintln!("relaxation: free {free}, held {held}");
     assert!((0.69..0.73).contains(&free), "{free}");
     assert!((held - 0.997).abs() < 1.5e-3, "{held}");
 }

@@ -22,7 +22,9 @@
 //! + A X` (A = ply steer + machine steer, Gamma = conicity + machine camber) a node's
 //! tread deflection is `d_j = B(X_e at entry) - B(X_j now)` and its force
 //! `f_j = k'_Y ds (1 + e_y) d_j`. The resultants on the belt are
-//! `[F_cy, M_cx, M_cz] = sum_j [f_j, (y_tip,j - y_b) N_j - Z_j f_j, X_j f_j]`.
+//! `[F_cy, M_cx, M_cz] = sum_j [f_j, (y_tip,j - y_b) N_j - Z_j f_j, X_j f_j]`; without a
+//! lateral tread (k'_Y = 0) no tip is laid and the normal force acts at the base,
+//! `(y_base,j - y_b) N_j`.
 //!
 //! **Mean.** Constant sources and the belt's static state solve the 3 x 3 balance
 //! `(K - L_0) p_0 = S_0 s_0` (the belt free; `L_0` the static lateral contact
@@ -473,7 +475,10 @@ impl LateralModel {
             .collect();
 
         let orders = (0..=n_orders)
-            .map(|k| order_terms(k, sigma, &patch, &changes, kappa, grid.dphi, h_c, r0))
+            .map(|k| {
+                let laid = belt.k_tread_y > 0.0;
+                order_terms(k, sigma, &patch, &changes, kappa, grid.dphi, h_c, r0, laid)
+            })
             .collect();
         Ok(LateralModel {
             omega: setup.omega,
@@ -743,6 +748,7 @@ fn order_terms(
     dphi: f64,
     h_c: f64,
     r0: f64,
+    laid: bool,
 ) -> OrderTerms {
     let kf = k as f64;
     let x_e = patch.x_e;
@@ -760,12 +766,18 @@ fn order_terms(
     for (&(_, phi, x, z, n), &dj) in patch.nodes.iter().zip(&delays) {
         let w = Vector3::new(1.0, -z, x);
         let bj = b(x);
+        // the normal force acts at the laid tip, or at the base without a tread
+        let (dn_j, bn, xn) = if laid {
+            (dj, be, x_e)
+        } else {
+            (C64::new(1.0, 0.0), bj, x)
+        };
         for c in 0..3 {
             let dd = dj * be[c] - bj[c];
             for r in 0..3 {
                 l_k[(r, c)] += dd * (kappa * w[r]);
             }
-            let dn = dj * be[c] - if c == 0 { 1.0 } else { 0.0 };
+            let dn = dn_j * bn[c] - if c == 0 { 1.0 } else { 0.0 };
             l_n[(1, c)] += dn * n;
         }
         let m = C64::from_polar(1.0, -sigma * kf * phi);
@@ -774,8 +786,8 @@ fn order_terms(
             ply[0][r] += m * (kappa * w[r] * aj);
             con[0][r] -= m * (kappa * w[r] * bj2);
         }
-        ply[1][1] += m * (n * x_e);
-        con[1][1] -= m * (n * x_e * x_e / (2.0 * r0));
+        ply[1][1] += m * (n * xn);
+        con[1][1] -= m * (n * xn * xn / (2.0 * r0));
     }
     // modulation: the belt columns 0..3 at every order, the pattern columns of order k
     let mut modulation = [[SMatrix::<C64, 3, N_MOD>::zeros(); 2]; 3];
@@ -799,10 +811,16 @@ fn order_terms(
             let lever = Vector3::new(0.0, -dz, dx) * kappa;
             out[0][0] += lever.map(|v| C64::new(v * aj, 0.0));
             out[1][0] -= lever.map(|v| C64::new(v * bj2, 0.0));
-            // normal-load part: the laid tip's offset changes, and N_j changes
-            out[0][1][1] += dj * (ch.x_e * n) + x_e * dn;
-            out[1][1][1] += -(dj * (x_e * ch.x_e * n)) / r0 - x_e * x_e / (2.0 * r0) * dn;
-            out[2][1][1] += dj * (ch.h_c * n) + h_c * dn;
+            // normal-load part: the laid tip's (or the base's) offset changes, and
+            // N_j changes
+            let (dn_j, xn, dxn) = if laid {
+                (dj, x_e, ch.x_e)
+            } else {
+                (C64::new(1.0, 0.0), x, dx)
+            };
+            out[0][1][1] += dn_j * (dxn * n) + xn * dn;
+            out[1][1][1] += -(dn_j * (xn * dxn * n)) / r0 - xn * xn / (2.0 * r0) * dn;
+            out[2][1][1] += dn_j * (ch.h_c * n) + h_c * dn;
         }
         // the trailing edge
         let edge = sigma * kappa / dphi * ch.phi_x;
