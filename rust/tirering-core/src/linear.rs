@@ -355,10 +355,13 @@ impl LinearModel {
     }
 }
 
-/// Overall peak-to-peak of a harmonic sum over one revolution, on 360 points (36 per
-/// period of H10), by phasor rotation.
+/// Points per revolution of the overall peak-to-peak (36 per period of H10).
+const PEAK_TO_PEAK_POINTS: usize = 360;
+
+/// Overall peak-to-peak of a harmonic sum over one revolution, on
+/// [`PEAK_TO_PEAK_POINTS`] points, by phasor rotation.
 fn peak_to_peak(h: &[Harmonic]) -> f64 {
-    let n = 360;
+    let n = PEAK_TO_PEAK_POINTS;
     let mut z: Vec<C64> = h
         .iter()
         .map(|x| C64::from_polar(x.amplitude, -x.phase))

@@ -831,3 +831,27 @@ fn first_order_expansion_tracks_fresh_models() {
         }
     }
 }
+
+#[test]
+fn overall_peak_to_peak_is_that_of_the_harmonic_sum() {
+    let tire = Tire::paper_205_55r16();
+    let belt = LateralBelt::defaults(&tire);
+    let c = case(4000.0, 80.0, None, Direction::Forward, 2e-3, &belt);
+    let src = LateralSources {
+        ply_steer: Fourier::harmonic(1, 0.002, 0.4).add(&Fourier::harmonic(3, 0.001, -1.0)),
+        conicity: Fourier::harmonic(2, 0.003, 2.0),
+        ..LateralSources::default()
+    };
+    let r = run(&c, &src, false);
+    for (i, x) in [&r.fy, &r.mx, &r.mz].into_iter().enumerate() {
+        // the sum sampled on 7200 points, independently
+        let (lo, hi) = (0..7200).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), n| {
+            let chi = 2.0 * PI * n as f64 / 7200.0;
+            let v: f64 = x.1.iter().map(|h| h.amplitude * (h.order as f64 * chi - h.phase).cos()).sum();
+            (lo.min(v), hi.max(v))
+        });
+        // 360 points against 7200: within (pi k / 360)^2 / 2 of the largest term
+        assert!(close(r.peak_to_peak[i], hi - lo, 2e-4), "{i}: {} {}", r.peak_to_peak[i], hi - lo);
+        assert!(r.peak_to_peak[i] <= hi - lo + 1e-12);
+    }
+}

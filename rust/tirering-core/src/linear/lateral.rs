@@ -57,7 +57,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Complex, DMatrix, Matrix3, SMatrix, Vector3};
+use nalgebra::{Complex, DMatrix, Matrix3, RowVector3, SMatrix, Vector3};
 
 use crate::contact::Road;
 use crate::contact::bordered::NodeLinearisation;
@@ -255,14 +255,31 @@ struct Patch {
 struct OrderTerms {
     /// Contact force per unit belt phasor: the part proportional to `1 + e_0`.
     l_k: Matrix3<C64>,
-    /// ... and the normal-load part (M_cx of N_j at the laid tip's offset).
-    l_n: Matrix3<C64>,
-    /// Ply steer drive per unit c_sigma: `[k-part, N-part]`.
-    ply: [Vector3<C64>; 2],
-    /// Conicity drive per unit c_sigma.
-    con: [Vector3<C64>; 2],
-    /// Modulation per unit in-plane input, per static deflection u1, u2, u3, `[k, N]`.
-    modulation: [[SMatrix<C64, 3, N_MOD>; 2]; 3],
+    /// ... and the normal-load part, which acts on M_cx alone (N_j at the laid tip's
+    /// offset): the M_cx row.
+    l_n: RowVector3<C64>,
+    /// Ply steer drive per unit c_sigma (the `1 + e_0` part) and its M_cx normal-load
+    /// part.
+    ply: Vector3<C64>,
+    ply_n: C64,
+    /// Conicity drive per unit c_sigma, likewise.
+    con: Vector3<C64>,
+    con_n: C64,
+    /// Modulation per unit in-plane input, per static deflection u1, u2, u3: the
+    /// `1 + e_0` part and the M_cx normal-load part.
+    mod_k: [SMatrix<C64, 3, N_MOD>; 3],
+    mod_n: [SMatrix<C64, 1, N_MOD>; 3],
+}
+
+impl OrderTerms {
+    /// The laid-tip contact matrix for the lateral stiffness scale `1 + e_0`.
+    fn contact_matrix(&self, scale: f64) -> Matrix3<C64> {
+        let mut l = self.l_k * C64::new(scale, 0.0);
+        for c in 0..3 {
+            l[(1, c)] += self.l_n[c];
+        }
+        l
+    }
 }
 
 /// The lateral fast model of one (tire, load, speed, machine).
@@ -505,14 +522,13 @@ impl LateralModel {
         for (x, y) in self.orders.iter_mut().zip(&other.orders) {
             x.l_k += y.l_k * ac;
             x.l_n += y.l_n * ac;
-            for i in 0..2 {
-                x.ply[i] += y.ply[i] * ac;
-                x.con[i] += y.con[i] * ac;
-            }
-            for (mx, my) in x.modulation.iter_mut().zip(&y.modulation) {
-                for i in 0..2 {
-                    mx[i] += my[i] * ac;
-                }
+            x.ply += y.ply * ac;
+            x.ply_n += y.ply_n * ac;
+            x.con += y.con * ac;
+            x.con_n += y.con_n * ac;
+            for i in 0..3 {
+                x.mod_k[i] += y.mod_k[i] * ac;
+                x.mod_n[i] += y.mod_n[i] * ac;
             }
         }
     }
@@ -582,10 +598,10 @@ impl LateralModel {
         let kmat = Matrix3::from_diagonal(&Vector3::from(self.belt.stiffness()));
         // --- mean ---
         let t0 = &self.orders[0];
-        let l0 = (t0.l_k * C64::new(scale, 0.0) + t0.l_n).map(|z| z.re);
-        let s0 = ((t0.ply[0] * C64::new(scale * a0, 0.0) + t0.ply[1] * C64::new(a0, 0.0))
-            + (t0.con[0] * C64::new(scale * g0, 0.0) + t0.con[1] * C64::new(g0, 0.0)))
-        .map(|z| z.re);
+        let l0 = t0.contact_matrix(scale).map(|z| z.re);
+        let mut s0 = (t0.ply * C64::new(scale * a0, 0.0) + t0.con * C64::new(scale * g0, 0.0))
+            .map(|z| z.re);
+        s0[1] += (t0.ply_n * a0 + t0.con_n * g0).re;
         let p_static = if held {
             Vector3::zeros()
         } else {
@@ -596,9 +612,11 @@ impl LateralModel {
         let u = [p_static[2] + a0, p_static[1] + g0, p_static[1]];
         let modulate = |t: &OrderTerms, inputs: &SMatrix<C64, N_MOD, 1>| -> Vector3<C64> {
             let mut f = Vector3::zeros();
-            for (i, ui) in u.iter().enumerate() {
-                let m = t.modulation[i][0] * C64::new(scale, 0.0) + t.modulation[i][1];
-                f += (m * inputs) * C64::new(*ui, 0.0);
+            for (i, &ui) in u.iter().enumerate() {
+                if ui != 0.0 {
+                    f += (t.mod_k[i] * inputs) * C64::new(scale * ui, 0.0);
+                    f[1] += (t.mod_n[i] * inputs)[0] * ui;
+                }
             }
             f
         };
@@ -642,11 +660,12 @@ impl LateralModel {
                 cs(&src.stiffness, k),
             );
             let sc = C64::new(scale, 0.0);
-            let mut f = (t.ply[0] * sc + t.ply[1]) * ca
-                + (t.con[0] * sc + t.con[1]) * cg
-                + (t.ply[0] * C64::new(u[0], 0.0) + t.con[0] * C64::new(u[1], 0.0)) * ce
+            let mut f = (t.ply * sc) * ca
+                + (t.con * sc) * cg
+                + (t.ply * C64::new(u[0], 0.0) + t.con * C64::new(u[1], 0.0)) * ce
                 + modulate(t, &inputs);
-            let l = t.l_k * sc + t.l_n;
+            f[1] += t.ply_n * ca + t.con_n * cg;
+            let l = t.contact_matrix(scale);
             let p = if held {
                 Vector3::zeros()
             } else {
@@ -712,11 +731,7 @@ impl LateralModel {
             hx.push(harmonic(k, mx));
             hz.push(harmonic(k, mz));
         }
-        let peak_to_peak = [
-            super::peak_to_peak(&hy),
-            super::peak_to_peak(&hx),
-            super::peak_to_peak(&hz),
-        ];
+        let peak_to_peak = peak_to_peak_of([&hy, &hx, &hz]);
         Ok(LateralResponse {
             peak_to_peak,
             fy: (fy0, hy),
@@ -726,6 +741,48 @@ impl LateralModel {
             belt_phasors: phasors,
         })
     }
+}
+
+/// Overall peak-to-peak of three harmonic sums over one revolution on the in-plane
+/// solver's [`super::PEAK_TO_PEAK_POINTS`] points, from one table of `cos`, `sin` at
+/// those points (the orders' angles are multiples of the step): 4 flops per point,
+/// order and signal.
+fn peak_to_peak_of(signals: [&[Harmonic]; 3]) -> [f64; 3] {
+    const N: usize = super::PEAK_TO_PEAK_POINTS;
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        (0..N)
+            .map(|m| {
+                let (s, c) = (2.0 * PI * m as f64 / N as f64).sin_cos();
+                (c, s)
+            })
+            .collect()
+    });
+    // A cos(k chi - p) = (A cos p) cos k chi + (A sin p) sin k chi
+    let terms: Vec<[(f64, f64); 3]> = (0..signals[0].len())
+        .map(|i| {
+            signals.map(|h| {
+                let (s, c) = h[i].phase.sin_cos();
+                (h[i].amplitude * c, h[i].amplitude * s)
+            })
+        })
+        .collect();
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for n in 0..N {
+        let mut v = [0.0; 3];
+        for (i, t) in terms.iter().enumerate() {
+            let (c, s) = table[(n * signals[0][i].order) % N];
+            for (vs, &(a, b)) in v.iter_mut().zip(t) {
+                *vs += a * c + b * s;
+            }
+        }
+        for s in 0..3 {
+            lo[s] = lo[s].min(v[s]);
+            hi[s] = hi[s].max(v[s]);
+        }
+    }
+    [0, 1, 2].map(|s| hi[s] - lo[s])
 }
 
 /// The §7 harmonic of phasor `z` (`Re[z e^{i k chi}]`).
@@ -755,9 +812,10 @@ fn order_terms(
     let b = |x: f64| Vector3::new(1.0, h_c - x * x / (2.0 * r0), x);
     let be = b(x_e);
     let mut l_k = Matrix3::<C64>::zeros();
-    let mut l_n = Matrix3::<C64>::zeros();
-    let mut ply = [Vector3::<C64>::zeros(); 2];
-    let mut con = [Vector3::<C64>::zeros(); 2];
+    let mut l_n = RowVector3::<C64>::zeros();
+    let mut ply = Vector3::<C64>::zeros();
+    let mut con = Vector3::<C64>::zeros();
+    let (mut ply_n, mut con_n) = (C64::new(0.0, 0.0), C64::new(0.0, 0.0));
     let delays: Vec<C64> = patch
         .nodes
         .iter()
@@ -778,19 +836,20 @@ fn order_terms(
                 l_k[(r, c)] += dd * (kappa * w[r]);
             }
             let dn = dn_j * bn[c] - if c == 0 { 1.0 } else { 0.0 };
-            l_n[(1, c)] += dn * n;
+            l_n[c] += dn * n;
         }
         let m = C64::from_polar(1.0, -sigma * kf * phi);
         let (aj, bj2) = (x_e - x, (x_e * x_e - x * x) / (2.0 * r0));
         for r in 0..3 {
-            ply[0][r] += m * (kappa * w[r] * aj);
-            con[0][r] -= m * (kappa * w[r] * bj2);
+            ply[r] += m * (kappa * w[r] * aj);
+            con[r] -= m * (kappa * w[r] * bj2);
         }
-        ply[1][1] += m * (n * xn);
-        con[1][1] -= m * (n * xn * xn / (2.0 * r0));
+        ply_n += m * (n * xn);
+        con_n -= m * (n * xn * xn / (2.0 * r0));
     }
     // modulation: the belt columns 0..3 at every order, the pattern columns of order k
-    let mut modulation = [[SMatrix::<C64, 3, N_MOD>::zeros(); 2]; 3];
+    let mut mod_k = [SMatrix::<C64, 3, N_MOD>::zeros(); 3];
+    let mut mod_n = [SMatrix::<C64, 1, N_MOD>::zeros(); 3];
     let mut column = |input: usize, ch: &PatchChange, weight: C64| {
         // [u][k/N] 3-vectors of this real column
         let mut out = [[Vector3::<C64>::zeros(); 2]; 3];
@@ -829,11 +888,10 @@ fn order_terms(
         out[0][0] += we.map(|v| C64::new(v * edge * ax, 0.0));
         out[1][0] -= we.map(|v| C64::new(v * edge * bx, 0.0));
         for (u, per) in out.iter().enumerate() {
-            for (part, v) in per.iter().enumerate() {
-                for r in 0..3 {
-                    modulation[u][part][(r, input)] += v[r] * weight;
-                }
+            for r in 0..3 {
+                mod_k[u][(r, input)] += per[0][r] * weight;
             }
+            mod_n[u][input] += per[1][1] * weight;
         }
     };
     for c in 0..3 {
@@ -852,8 +910,11 @@ fn order_terms(
         l_k,
         l_n,
         ply,
+        ply_n,
         con,
-        modulation,
+        con_n,
+        mod_k,
+        mod_n,
     }
 }
 
