@@ -16,32 +16,89 @@ use nalgebra::Complex;
 use tirering_core::Tire;
 use tirering_core::contact::ContactOptions;
 use tirering_core::linear::LinearModel;
-use tirering_core::linear::lateral::{LateralBelt, LateralModel, LateralResponse, LateralSources};
+use tirering_core::linear::lateral::{LateralLinearModel, LateralResponse};
 use tirering_core::machine::{Direction, Machine};
-use tirering_core::nonuniformity::{Fourier, NonUniformity};
+use tirering_core::nonuniformity::{Counterbalance, Fourier, LateralSources as TireSources, NonUniformity};
 use tirering_core::setup::Setup;
 
 type C64 = Complex<f64>;
 
+/// Every out-of-plane source of a case: the tire's own (conicity, ply steer, lateral
+/// stiffness variation), the couple unbalance's offset and balancing, and the
+/// machine's alignment (which a case's setup must carry: [`run`] checks it).
+#[derive(Debug, Clone, Default)]
+struct LateralSources {
+    ply_steer: Fourier,
+    conicity: Fourier,
+    stiffness: Fourier,
+    conicity_flipped: bool,
+    machine_steer: f64,
+    machine_camber: f64,
+    lateral_offset: f64,
+    two_plane: bool,
+}
+
+impl LateralSources {
+    /// `base` with these sources.
+    fn nu(&self, base: &NonUniformity) -> NonUniformity {
+        let mut nu = base.clone();
+        nu.lateral = TireSources {
+            conicity: self.conicity.clone(),
+            conicity_flipped: self.conicity_flipped,
+            ply_steer: self.ply_steer.clone(),
+            stiffness: self.stiffness.clone(),
+        };
+        if let Some(u) = nu.unbalance.as_mut() {
+            u.lateral_offset = self.lateral_offset;
+        }
+        if self.two_plane {
+            nu.counterbalance = Counterbalance::TwoPlane;
+        }
+        nu
+    }
+
+    /// The tire turned over on the rim.
+    fn flipped(&self) -> LateralSources {
+        LateralSources {
+            conicity_flipped: !self.conicity_flipped,
+            ..self.clone()
+        }
+    }
+}
+
 struct Case {
     setup: Setup,
     inplane: LinearModel,
-    lateral: LateralModel,
+    lateral: LateralLinearModel,
 }
 
-fn case(load: f64, kmh: f64, drum: Option<f64>, direction: Direction, spacing: f64, belt: &LateralBelt) -> Case {
-    let tire = Tire::paper_205_55r16();
+fn case(load: f64, kmh: f64, drum: Option<f64>, direction: Direction, spacing: f64, tire: &Tire) -> Case {
+    aligned_case(load, kmh, drum, direction, spacing, tire, (0.0, 0.0))
+}
+
+/// A case on a machine with spindle steer and camber `align` (rad).
+fn aligned_case(
+    load: f64,
+    kmh: f64,
+    drum: Option<f64>,
+    direction: Direction,
+    spacing: f64,
+    tire: &Tire,
+    align: (f64, f64),
+) -> Case {
     let opts = ContactOptions {
         node_spacing: spacing,
         machine: Machine {
             drum_radius: drum,
             direction,
+            steer: align.0,
+            camber: align.1,
         },
         ..ContactOptions::default()
     };
-    let setup = Setup::new(&tire, load, kmh / 3.6, &opts).unwrap();
+    let setup = Setup::new(tire, load, kmh / 3.6, &opts).unwrap();
     let inplane = LinearModel::new(&setup, 3).unwrap();
-    let lateral = LateralModel::new(&setup, 3, belt).unwrap();
+    let lateral = LateralLinearModel::new(&setup, 3).unwrap();
     Case {
         setup,
         inplane,
@@ -49,10 +106,14 @@ fn case(load: f64, kmh: f64, drum: Option<f64>, direction: Direction, spacing: f
     }
 }
 
+fn respond(c: &Case, src: &LateralSources, base: &NonUniformity, held: bool) -> LateralResponse {
+    let m = c.setup.prepared.machine;
+    assert_eq!((m.steer, m.camber), (src.machine_steer, src.machine_camber), "the case's alignment");
+    c.lateral.response(&c.inplane, &src.nu(base), held).unwrap()
+}
+
 fn run(c: &Case, src: &LateralSources, held: bool) -> LateralResponse {
-    c.lateral
-        .response(&c.inplane, &NonUniformity::uniform(), src, held)
-        .unwrap()
+    respond(c, src, &NonUniformity::uniform(), held)
 }
 
 fn ply(alpha: f64) -> LateralSources {
@@ -75,7 +136,7 @@ fn conicity(gamma: f64) -> LateralSources {
 /// leading edge at its entry instant (the belt state interpolated within the step,
 /// implicit); the belt by Newmark average acceleration with the gyroscopic coupling.
 /// Returns the spindle `[Fy, Mx, Mz]` over the last revolution, sampled per step.
-fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformity, revolutions: usize) -> (usize, [Vec<f64>; 3]) {
+fn stepped(c: &Case, src: &LateralSources, nu: &NonUniformity, revolutions: usize) -> (usize, [Vec<f64>; 3]) {
     use nalgebra::{Matrix3, Vector3};
     use tirering_core::contact::Road;
     let s = &c.setup;
@@ -104,18 +165,21 @@ fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformit
     let lam = 1.0 - late;
     let b = |xx: f64| Vector3::new(1.0, h_c - xx * xx / (2.0 * r0), xx);
     let steer = |th: f64| src.ply_steer.eval(th) + src.machine_steer;
-    let camber = |th: f64| src.conicity.eval(th) + src.machine_camber;
+    // turned over on the rim the conicity acts as -gamma_c(-theta)
+    let flip = if src.conicity_flipped { -1.0 } else { 1.0 };
+    let camber = |th: f64| flip * src.conicity.eval(flip * th) + src.machine_camber;
     let offset = |th: f64, xx: f64| steer(th) * xx - camber(th) * xx * xx / (2.0 * r0);
-    let kap = |th: f64| belt.k_tread_y * ds * (1.0 + src.stiffness.eval(th));
+    let kap = |th: f64| tire.k_tread_y * ds * (1.0 + src.stiffness.eval(th));
     let (m_a, theta_a, r_ua) = nu.unbalance_terms(s.effective_radius);
-    let mass = Matrix3::from_diagonal(&Vector3::new(belt.m_b + m_a, belt.i_bx, belt.i_bz));
-    let kk = [belt.k_by, belt.k_bgamma, belt.k_bpsi];
-    let mm = [belt.m_b, belt.i_bx, belt.i_bz];
-    let cc: Vec<f64> = (0..3).map(|i| 2.0 * belt.zeta[i] * (kk[i] * mm[i]).sqrt()).collect();
+    let mass = Matrix3::from_diagonal(&Vector3::new(tire.m_b, tire.i_bx, tire.i_bz));
+    let kk = [tire.k_by, tire.k_bgamma, tire.k_bpsi];
+    let mm = [tire.m_b, tire.i_bx, tire.i_bz];
+    let zeta = [tire.zeta_by, tire.zeta_bgamma, tire.zeta_bpsi];
+    let cc: Vec<f64> = (0..3).map(|i| 2.0 * zeta[i] * (kk[i] * mm[i]).sqrt()).collect();
     let stiff = Matrix3::from_diagonal(&Vector3::new(kk[0], kk[1], kk[2]));
     let mut damp = Matrix3::from_diagonal(&Vector3::new(cc[0], cc[1], cc[2]));
-    damp[(1, 2)] -= belt.i_b * omega;
-    damp[(2, 1)] += belt.i_b * omega;
+    damp[(1, 2)] -= tire.i_b * omega;
+    damp[(2, 1)] += tire.i_b * omega;
     let f_n: f64 = nf.iter().sum();
     let theta = |j: usize, t: f64| grid.phi(nodes[j]) - omega * t;
     // tips laid at t = 0 with the belt at rest
@@ -198,19 +262,21 @@ fn stepped(c: &Case, belt: &LateralBelt, src: &LateralSources, nu: &NonUniformit
     (per_rev, out)
 }
 
-fn window_case(load: f64, kmh: f64, direction: Direction, belt: &LateralBelt) -> Case {
+fn window_case(load: f64, kmh: f64, direction: Direction, align: (f64, f64)) -> Case {
     let tire = Tire::paper_205_55r16();
     let opts = ContactOptions {
         window: PI / 8.0,
         machine: Machine {
             drum_radius: None,
             direction,
+            steer: align.0,
+            camber: align.1,
         },
         ..ContactOptions::default()
     };
     let setup = Setup::new(&tire, load, kmh / 3.6, &opts).unwrap();
     let inplane = LinearModel::new(&setup, 3).unwrap();
-    let lateral = LateralModel::new(&setup, 3, belt).unwrap();
+    let lateral = LateralLinearModel::new(&setup, 3).unwrap();
     Case {
         setup,
         inplane,
@@ -225,7 +291,7 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 
 /// The patch of a case as the closed forms see it: k_r, the edges X_e (leading) and
 /// X_x (trailing), a = L / 2.
-fn patch(c: &Case, belt: &LateralBelt) -> (f64, f64, f64, f64) {
+fn patch(c: &Case) -> (f64, f64, f64, f64) {
     let s = &c.setup;
     let road = tirering_core::contact::Road::at_belt(
         s.loaded_radius,
@@ -234,7 +300,7 @@ fn patch(c: &Case, belt: &LateralBelt) -> (f64, f64, f64, f64) {
         s.tire.r,
         s.prepared.machine.drum_radius,
     );
-    let kr = belt.k_tread_y * s.tire.r / s.effective_radius;
+    let kr = s.tire.k_tread_y * s.tire.r / s.effective_radius;
     let x_e = -road.tip(s.solution.phi_entry).0;
     let x_x = -road.tip(s.solution.phi_exit).0;
     (kr, x_e, x_x, s.solution.contact_length / 2.0)
@@ -245,12 +311,11 @@ const FINE: f64 = 5e-4;
 #[test]
 fn brush_cornering_stiffness_and_trail_with_the_belt_held() {
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let alpha = 0.01;
     let mut signs = Vec::new();
     for direction in [Direction::Forward, Direction::Reverse] {
-        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
-        let (kr, x_e, x_x, _) = patch(&c, &belt);
+        let c = case(4000.0, 5.0, None, direction, FINE, &tire);
+        let (kr, x_e, x_x, _) = patch(&c);
         let l = c.setup.solution.contact_length;
         let r = run(&c, &ply(alpha), true);
         // F_y = k_r alpha L^2 / 2 (forward), the X-mirror in reverse
@@ -278,13 +343,12 @@ fn brush_cornering_stiffness_and_trail_with_the_belt_held() {
 #[test]
 fn conicity_force_same_in_reverse_opposite_when_flipped() {
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let r0 = tire.r + tire.h0;
     let gamma = 0.01;
     let mut out = Vec::new();
     for direction in [Direction::Forward, Direction::Reverse] {
-        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
-        let (kr, x_e, x_x, a) = patch(&c, &belt);
+        let c = case(4000.0, 5.0, None, direction, FINE, &tire);
+        let (kr, x_e, x_x, a) = patch(&c);
         let r = run(&c, &conicity(gamma), true);
         // symmetric patch: -(2/3) k_r gamma a^3 / R0; the model's own (slightly
         // off-centre) edges: -k_r gamma / (2 R0) |int (X_e^2 - X^2) dX|
@@ -309,10 +373,9 @@ fn conicity_force_same_in_reverse_opposite_when_flipped() {
 #[test]
 fn ply_steer_and_conicity_scale_with_a_squared_and_a_cubed() {
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let at = |load: f64| {
-        let c = case(load, 5.0, None, Direction::Forward, FINE, &belt);
-        let (kr, .., a) = patch(&c, &belt);
+        let c = case(load, 5.0, None, Direction::Forward, FINE, &tire);
+        let (kr, .., a) = patch(&c);
         (kr, a, run(&c, &ply(0.01), true).fy.0, run(&c, &conicity(0.01), true).fy.0)
     };
     let (k3, a3, p3, c3) = at(3000.0);
@@ -328,11 +391,10 @@ fn ply_steer_and_conicity_scale_with_a_squared_and_a_cubed() {
 #[test]
 fn lateral_stiffness_variation_under_ply_steer_is_patch_weighted() {
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let (alpha, eps, theta1) = (0.01, 0.05, 0.6);
     for direction in [Direction::Forward, Direction::Reverse] {
-        let c = case(4000.0, 5.0, None, direction, FINE, &belt);
-        let (kr, x_e, x_x, _) = patch(&c, &belt);
+        let c = case(4000.0, 5.0, None, direction, FINE, &tire);
+        let (kr, x_e, x_x, _) = patch(&c);
         let src = LateralSources {
             ply_steer: Fourier::harmonic(0, alpha, 0.0),
             stiffness: Fourier::harmonic(1, eps, theta1),
@@ -371,10 +433,9 @@ fn lateral_stiffness_variation_under_ply_steer_is_patch_weighted() {
 #[test]
 fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
     use tirering_core::nonuniformity::Unbalance;
-    let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt {
+    let tire = Tire {
         k_tread_y: 0.0,
-        ..LateralBelt::defaults(&tire)
+        ..Tire::paper_205_55r16()
     };
     let r0 = tire.r + tire.h0;
     let (m_a, theta_a, d) = (0.015, 0.7, 0.06);
@@ -383,6 +444,7 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
             mass: m_a,
             angle: theta_a,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     };
@@ -391,8 +453,8 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
         ..LateralSources::default()
     };
     for kmh in [60.0, 120.0, 200.0] {
-        let c = case(4000.0, kmh, None, Direction::Forward, 2e-3, &belt);
-        let r = c.lateral.response(&c.inplane, &nu, &src, false).unwrap();
+        let c = case(4000.0, kmh, None, Direction::Forward, 2e-3, &tire);
+        let r = respond(&c, &src, &nu, false);
         let s = &c.setup;
         let ds = tire.r * s.prepared.grid.dphi;
         let h_c = s.loaded_radius + s.q0[1];
@@ -408,13 +470,13 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
         }
         // tilt (gamma) and yaw (psi) of the belt, e^{i chi}, nu = omega
         let w = s.omega;
-        let cg = 2.0 * belt.zeta[1] * (belt.k_bgamma * belt.i_bx).sqrt();
-        let cp = 2.0 * belt.zeta[2] * (belt.k_bpsi * belt.i_bz).sqrt();
-        let kg = belt.k_bgamma - (fz * h_c - curvature);
-        let a11 = C64::new(kg - w * w * belt.i_bx, w * cg);
-        let a12 = C64::new(0.0, -w * belt.i_b * w);
-        let a21 = C64::new(0.0, w * belt.i_b * w);
-        let a22 = C64::new(belt.k_bpsi - w * w * belt.i_bz, w * cp);
+        let cg = 2.0 * tire.zeta_bgamma * (tire.k_bgamma * tire.i_bx).sqrt();
+        let cp = 2.0 * tire.zeta_bpsi * (tire.k_bpsi * tire.i_bz).sqrt();
+        let kg = tire.k_bgamma - (fz * h_c - curvature);
+        let a11 = C64::new(kg - w * w * tire.i_bx, w * cg);
+        let a12 = C64::new(0.0, -w * tire.i_b * w);
+        let a21 = C64::new(0.0, w * tire.i_b * w);
+        let a22 = C64::new(tire.k_bpsi - w * w * tire.i_bz, w * cp);
         // the mass's centrifugal force at angle theta_a + chi, ISO: F_Z = -F cos,
         // F_X = -F sin; the couple (d F_Z, -d F_X)
         let f = m_a * s.effective_radius * w * w;
@@ -423,8 +485,8 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
         let det = a11 * a22 - a12 * a21;
         let gam = (mx_u * a22 - a12 * mz_u) / det;
         let psi = (a11 * mz_u - a21 * mx_u) / det;
-        let mx = gam * C64::new(belt.k_bgamma, w * cg);
-        let mz = psi * C64::new(belt.k_bpsi, w * cp);
+        let mx = gam * C64::new(tire.k_bgamma, w * cg);
+        let mz = psi * C64::new(tire.k_bpsi, w * cp);
         // measured within 6e-5 in amplitude and 4e-4 rad in phase (200 km/h): the
         // closed form leaves out the yaw's lever on the normal load, sum N_j X_j psi_b
         // (the centre of pressure a few mm off the wheel centre)
@@ -439,21 +501,27 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
 
 #[test]
 fn tilt_and_yaw_waves_split_with_speed_keeping_their_product() {
-    let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt {
-        zeta: [0.0; 3],
-        ..LateralBelt::defaults(&tire)
+    use nalgebra::Matrix3;
+    use tirering_core::lateral::belt::LateralBelt;
+    use tirering_core::linear::lateral::dynamic_matrix;
+    let tire = Tire {
+        zeta_by: 0.0,
+        zeta_bgamma: 0.0,
+        zeta_bpsi: 0.0,
+        ..Tire::paper_205_55r16()
     };
-    let product = belt.k_bgamma * belt.k_bpsi / (belt.i_bx * belt.i_bz);
+    let product = tire.k_bgamma * tire.k_bpsi / (tire.i_bx * tire.i_bz);
     let mut last_gap = -1.0;
     for omega in [0.0, 50.0, 100.0, 200.0, -150.0] {
-        let [lo, hi] = belt.tilt_yaw_frequencies(omega);
-        assert!(close((lo * hi).powi(2), product, 1e-12), "{omega}");
-        // the roots of the belt's own dynamic matrix
+        let belt = LateralBelt::new(&tire, omega);
+        let (_, lo2, hi2) = belt.frequencies_squared(&Matrix3::zeros());
+        let (lo, hi) = (lo2.sqrt(), hi2.sqrt());
+        assert!(close(lo2 * hi2, product, 1e-12), "{omega}");
+        // the roots of the fast solver's dynamic matrix of the belt
         for w in [lo, hi] {
-            let a = belt.dynamic_matrix(w, omega, 0.0);
+            let a = dynamic_matrix(&belt, w);
             let det = a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)];
-            assert!(det.norm() < 1e-9 * (belt.k_bgamma * belt.k_bpsi), "{omega} {w}");
+            assert!(det.norm() < 1e-9 * (tire.k_bgamma * tire.k_bpsi), "{omega} {w}");
         }
         if omega >= 0.0 {
             assert!(hi - lo > last_gap, "the waves split as the spin grows");
@@ -467,12 +535,12 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
     use tirering_core::nonuniformity::Unbalance;
     use tirering_core::uniformity::harmonics;
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let unbalance = NonUniformity {
         unbalance: Some(Unbalance {
             mass: 0.015,
             angle: 0.8,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     };
@@ -492,6 +560,7 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
             LateralSources {
                 ply_steer: Fourier::harmonic(0, 0.003, 0.0),
                 conicity: Fourier::harmonic(2, 0.01, 0.7).add(&Fourier::harmonic(1, 0.004, -1.0)),
+                conicity_flipped: true,
                 ..Default::default()
             },
             NonUniformity::uniform(),
@@ -520,10 +589,10 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
         ),
     ];
     for (kmh, dir, src, nu) in cases {
-        let c = window_case(4000.0, kmh, dir, &belt);
-        let fast = c.lateral.response(&c.inplane, &nu, &src, false).unwrap();
+        let c = window_case(4000.0, kmh, dir, (src.machine_steer, src.machine_camber));
+        let fast = respond(&c, &src, &nu, false);
         let revs = 3 + (kmh / 5.0) as usize;
-        let (per_rev, out) = stepped(&c, &belt, &src, &nu, revs);
+        let (per_rev, out) = stepped(&c, &src, &nu, revs);
         for (i, f) in [&fast.fy, &fast.mx, &fast.mz].into_iter().enumerate() {
             let (mean, h) = harmonics(&out[i], per_rev, 2);
             let scale = f.1.iter().map(|x| x.amplitude).fold(f.0.abs(), f64::max);
@@ -540,7 +609,7 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
     }
     // the relaxation (SPEC §13): a first-order ply steer at walking speed gives ~0.71 of
     // the constant ply steer's Fy with the belt free, 0.997 with it held
-    let c = case(4000.0, 5.0, None, Direction::Forward, 2e-3, &belt);
+    let c = case(4000.0, 5.0, None, Direction::Forward, 2e-3, &tire);
     let varying = LateralSources {
         ply_steer: Fourier::harmonic(1, 0.01, 0.3),
         ..Default::default()
@@ -557,7 +626,6 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
 /// with the in-plane belt at `q` (model axes). Returns spindle `[Fy, Mx, Mz]`.
 fn static_lateral(
     c: &Case,
-    belt: &LateralBelt,
     sol: &tirering_core::contact::ContactSolution,
     q: &nalgebra::Vector3<f64>,
     src: &LateralSources,
@@ -572,7 +640,7 @@ fn static_lateral(
     let h_c = road.distance;
     let ds = tire.r * grid.dphi;
     let e0 = src.stiffness.eval(0.0);
-    let kap = belt.k_tread_y * ds * (1.0 + e0);
+    let kap = tire.k_tread_y * ds * (1.0 + e0);
     let (a, g) = (src.ply_steer.eval(0.0) + src.machine_steer, src.conicity.eval(0.0) + src.machine_camber);
     let sigma = s.omega.signum();
     let x_e = -road.tip(sol.phi_entry).0;
@@ -603,11 +671,11 @@ fn static_lateral(
         let e = Vector3::from_fn(|r, _| if r == i { 1.0 } else { 0.0 });
         l.set_column(i, &(force(&e) - f0));
     }
-    let k = Matrix3::from_diagonal(&Vector3::new(belt.k_by, belt.k_bgamma, belt.k_bpsi));
+    let k = Matrix3::from_diagonal(&Vector3::new(tire.k_by, tire.k_bgamma, tire.k_bpsi));
     let p = (k - l).lu().solve(&f0).unwrap();
-    let fy = belt.k_by * p[0];
+    let fy = tire.k_by * p[0];
     let (fsx, fsz) = (tire.k_bx * q[0], tire.k_bz * q[1]);
-    [fy, belt.k_bgamma * p[1] + p[0] * fsz - q[1] * fy, belt.k_bpsi * p[2] - q[0] * fy + p[0] * fsx]
+    [fy, tire.k_bgamma * p[1] + p[0] * fsz - q[1] * fy, tire.k_bpsi * p[2] - q[0] * fy + p[0] * fsx]
 }
 
 #[test]
@@ -615,7 +683,6 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
     use tirering_core::contact::{Control, RollingRadius, TipShift, solve_prepared};
     use tirering_core::nonuniformity::{tread_normal_spring, tread_thickness};
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let src = LateralSources {
         ply_steer: Fourier::harmonic(0, 0.004, 0.0),
         conicity: Fourier::harmonic(0, -0.006, 0.0),
@@ -623,7 +690,7 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
         ..LateralSources::default()
     };
     for (drum, direction) in [(None, Direction::Forward), (Some(0.4267), Direction::Reverse)] {
-        let c = case(4000.0, 80.0, drum, direction, 2e-3, &belt);
+        let c = aligned_case(4000.0, 80.0, drum, direction, 2e-3, &tire, (src.machine_steer, 0.0));
         let s = &c.setup;
         let ds = tire.r * s.prepared.grid.dphi;
         // a uniform run-out (input 0) and a uniform tread-stiffness change (input 1)
@@ -634,7 +701,7 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
                 ..NonUniformity::uniform()
             };
             let fast = |h: f64| {
-                let r = c.lateral.response(&c.inplane, &nu_of(h), &src, false).unwrap();
+                let r = respond(&c, &src, &nu_of(h), false);
                 [r.fy.0, r.mx.0, r.mz.0]
             };
             let reference = |h: f64| {
@@ -658,7 +725,7 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
                 )
                 .unwrap();
                 assert_eq!(sol.active, s.solution.active, "the active set holds");
-                static_lateral(&c, &belt, &sol, &q, &src, s.solution.phi_exit)
+                static_lateral(&c, &sol, &q, &src, s.solution.phi_exit)
             };
             let (f0, fp) = (fast(0.0), fast(step));
             let (rp, rm) = (reference(step), reference(-step));
@@ -685,7 +752,6 @@ fn mirrored(f: &Fourier, s: f64) -> Fourier {
 fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
     use tirering_core::nonuniformity::Unbalance;
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let nu = NonUniformity {
         runout: Fourier::harmonic(1, 2e-4, 0.4).add(&Fourier::harmonic(2, 5e-5, -0.3)),
         stiffness: Fourier::harmonic(1, 0.02, 1.1),
@@ -693,8 +759,9 @@ fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
             mass: 0.015,
             angle: 2.0,
             radius: None,
+            lateral_offset: 0.0,
         }),
-        counterbalance: true,
+        counterbalance: Counterbalance::SinglePlane,
         ..NonUniformity::uniform()
     };
     let src = LateralSources {
@@ -704,7 +771,7 @@ fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
         machine_steer: 0.0007,
         machine_camber: -0.001,
         lateral_offset: 0.04,
-        two_plane: false,
+        ..LateralSources::default()
     };
     // the X-mirror: ply steer and machine steer change sign (y = alpha X), conicity,
     // camber, e_y and the offset d keep it, every angle theta -> -theta
@@ -722,10 +789,11 @@ fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
         ..src.clone()
     };
     for drum in [None, Some(0.4267)] {
-        let f = case(4000.0, 90.0, drum, Direction::Forward, 2e-3, &belt);
-        let r = case(4000.0, 90.0, drum, Direction::Reverse, 2e-3, &belt);
-        let a = f.lateral.response(&f.inplane, &nu, &src, false).unwrap();
-        let b = r.lateral.response(&r.inplane, &nu_m, &src_m, false).unwrap();
+        let align = |s: &LateralSources| (s.machine_steer, s.machine_camber);
+        let f = aligned_case(4000.0, 90.0, drum, Direction::Forward, 2e-3, &tire, align(&src));
+        let r = aligned_case(4000.0, 90.0, drum, Direction::Reverse, 2e-3, &tire, align(&src_m));
+        let a = respond(&f, &src, &nu, false);
+        let b = respond(&r, &src_m, &nu_m, false);
         // Fy, Mx keep; Mz changes sign; the wheel angle counts in the running direction
         for (x, y, s) in [(&a.fy, &b.fy, 1.0), (&a.mx, &b.mx, 1.0), (&a.mz, &b.mz, -1.0)] {
             let scale = x.1.iter().map(|h| h.amplitude).fold(x.0.abs(), f64::max);
@@ -744,7 +812,6 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
     use tirering_core::linalg::factorisations;
     use tirering_core::nonuniformity::Unbalance;
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let opts = ContactOptions::default();
     let setup = Setup::new(&tire, 4000.0, 100.0 / 3.6, &opts).unwrap();
     let nu = NonUniformity {
@@ -753,9 +820,11 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
             mass: 0.015,
             angle: 1.0,
             radius: None,
+            lateral_offset: 0.0,
         }),
         ..NonUniformity::uniform()
     };
+    assert!(!tirering_core::lateral::has_sources(&nu, &setup.prepared.machine));
     let count = |f: &dyn Fn()| {
         let before = factorisations().0;
         f();
@@ -766,7 +835,7 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
         LinearModel::new(&setup, 5).unwrap();
     });
     let first = alone.response(&nu).unwrap();
-    let lateral = LateralModel::new(&setup, 5, &belt).unwrap();
+    let lateral = LateralLinearModel::new(&setup, 5).unwrap();
     let beside = LinearModel::new(&setup, 5).unwrap();
     let work_beside = count(&|| {
         LinearModel::new(&setup, 5).unwrap();
@@ -775,10 +844,7 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
     // bit for bit
     assert_eq!(first, beside.response(&nu).unwrap());
     // the lateral answer of an assembly without out-of-plane sources is exactly zero
-    let r = lateral
-        .response(&beside, &nu, &LateralSources::default(), false)
-        .unwrap();
-    assert!(LateralSources::default().is_none());
+    let r = lateral.response(&beside, &nu, false).unwrap();
     for x in [&r.fy, &r.mx, &r.mz] {
         assert_eq!(x.0, 0.0);
         assert!(x.1.iter().all(|h| h.amplitude == 0.0));
@@ -786,7 +852,7 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
     // a response factorises nothing
     assert_eq!(
         count(&|| {
-            lateral.response(&beside, &nu, &LateralSources::default(), false).unwrap();
+            lateral.response(&beside, &nu, false).unwrap();
         }),
         0
     );
@@ -796,11 +862,10 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
 fn first_order_expansion_tracks_fresh_models() {
     use tirering_core::linear::lateral::LateralExpansion;
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
     let opts = ContactOptions::default();
     let (load, speed) = (4500.0, 110.0 / 3.6);
     let fields = vec!["k_tread_n".to_string(), "k_bz".to_string()];
-    let exp = LateralExpansion::new(&tire, load, speed, 3, &fields, &opts, &belt).unwrap();
+    let exp = LateralExpansion::new(&tire, load, speed, 3, &fields, &opts).unwrap();
     let nu = NonUniformity {
         runout: Fourier::harmonic(1, 3e-4, 0.2),
         ..NonUniformity::uniform()
@@ -812,14 +877,14 @@ fn first_order_expansion_tracks_fresh_models() {
     };
     for f in [[0.0, 0.0], [0.03, -0.02]] {
         let (inplane, lateral) = exp.model(&f).unwrap();
-        let (_, got) = lateral.responses(&inplane, &nu, &src).unwrap();
+        let (_, got) = lateral.responses(&inplane, &src.nu(&nu)).unwrap();
         let mut t = tire;
         t.k_tread_n *= 1.0 + f[0];
         t.k_bz *= 1.0 + f[1];
         let setup = Setup::new(&t, load, speed, &opts).unwrap();
-        let fresh = LateralModel::new(&setup, 3, &belt)
+        let fresh = LateralLinearModel::new(&setup, 3)
             .unwrap()
-            .response(&LinearModel::new(&setup, 3).unwrap(), &nu, &src, false)
+            .response(&LinearModel::new(&setup, 3).unwrap(), &src.nu(&nu), false)
             .unwrap();
         // second order in f: ~1e-3 of the answer
         let tol = if f[0] == 0.0 { 1e-12 } else { 2e-3 };
@@ -835,8 +900,7 @@ fn first_order_expansion_tracks_fresh_models() {
 #[test]
 fn overall_peak_to_peak_is_that_of_the_harmonic_sum() {
     let tire = Tire::paper_205_55r16();
-    let belt = LateralBelt::defaults(&tire);
-    let c = case(4000.0, 80.0, None, Direction::Forward, 2e-3, &belt);
+    let c = case(4000.0, 80.0, None, Direction::Forward, 2e-3, &tire);
     let src = LateralSources {
         ply_steer: Fourier::harmonic(1, 0.002, 0.4).add(&Fourier::harmonic(3, 0.001, -1.0)),
         conicity: Fourier::harmonic(2, 0.003, 2.0),

@@ -62,8 +62,9 @@ use nalgebra::{Complex, DMatrix, Matrix3, RowVector3, SMatrix, Vector3};
 use crate::contact::Road;
 use crate::contact::bordered::NodeLinearisation;
 use crate::error::{Error, Result};
+use crate::lateral::belt::LateralBelt;
 use crate::linalg::Lu;
-use crate::nonuniformity::{Fourier, NonUniformity, unbalance_phasor};
+use crate::nonuniformity::{Counterbalance, Fourier, NonUniformity, unbalance_couple, unbalance_phasor};
 use crate::params::Tire;
 use crate::rigid_ring::RigidRing;
 use crate::setup::Setup;
@@ -84,142 +85,18 @@ const IN_E: usize = 6;
 /// `c_sigma`).
 const N_MOD: usize = 5;
 
-/// The out-of-plane belt and lateral tread of a tire (SPEC §13).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LateralBelt {
-    /// Lateral tread stiffness k'_Y per unit circumferential length (N/m^2).
-    pub k_tread_y: f64,
-    /// Lateral rim–belt spring (N/m).
-    pub k_by: f64,
-    /// Tilt rim–belt spring (N m/rad).
-    pub k_bgamma: f64,
-    /// Yaw rim–belt spring (N m/rad).
-    pub k_bpsi: f64,
-    /// Belt mass in translation (kg).
-    pub m_b: f64,
-    /// Belt inertia about X (kg m^2).
-    pub i_bx: f64,
-    /// Belt inertia about Z (kg m^2).
-    pub i_bz: f64,
-    /// Belt polar inertia about the spin axis (kg m^2): the gyroscopic coupling.
-    pub i_b: f64,
-    /// Damping ratios of the lateral, tilt and yaw modes, `c = 2 zeta sqrt(k m)`.
-    pub zeta: [f64; 3],
-}
-
-impl LateralBelt {
-    /// The SPEC §13 defaults on `tire`'s belt: FREQ_LAT 41.5 Hz, FREQ_YAW 53.5 Hz
-    /// (k_bgamma = k_bpsi), I_bx = I_bz = I_b / 2, damping ratios 0.04,
-    /// k'_Y = 1.0e7 N/m^2.
-    pub fn defaults(tire: &Tire) -> LateralBelt {
-        let i_bz = tire.i_b / 2.0;
-        let w_lat = 2.0 * PI * 41.5;
-        let w_yaw = 2.0 * PI * 53.5;
-        let k_bpsi = i_bz * w_yaw * w_yaw;
-        LateralBelt {
-            k_tread_y: 1.0e7,
-            k_by: tire.m_b * w_lat * w_lat,
-            k_bgamma: k_bpsi,
-            k_bpsi,
-            m_b: tire.m_b,
-            i_bx: i_bz,
-            i_bz,
-            i_b: tire.i_b,
-            zeta: [0.04; 3],
-        }
-    }
-
-    fn stiffness(&self) -> [f64; 3] {
-        [self.k_by, self.k_bgamma, self.k_bpsi]
-    }
-
-    fn inertia(&self, m_a: f64) -> [f64; 3] {
-        [self.m_b + m_a, self.i_bx, self.i_bz]
-    }
-
-    fn damping(&self) -> [f64; 3] {
-        let k = self.stiffness();
-        let m = self.inertia(0.0);
-        [0, 1, 2].map(|i| 2.0 * self.zeta[i] * (k[i] * m[i]).sqrt())
-    }
-
-    /// `K - nu^2 M + i nu C + i nu G` of the free belt at angular frequency `nu` (rad/s)
-    /// for the signed spin `omega`, an unbalance mass `m_a` in translation.
-    pub fn dynamic_matrix(&self, nu: f64, omega: f64, m_a: f64) -> Matrix3<C64> {
-        let (k, m, c) = (self.stiffness(), self.inertia(m_a), self.damping());
-        let mut a = Matrix3::from_fn(|r, col| {
-            if r == col {
-                C64::new(k[r] - nu * nu * m[r], nu * c[r])
-            } else {
-                C64::new(0.0, 0.0)
-            }
-        });
-        let g = self.i_b * omega;
-        a[(1, 2)] += C64::new(0.0, -nu * g);
-        a[(2, 1)] += C64::new(0.0, nu * g);
-        a
-    }
-
-    /// Angular frequencies (rad/s) of the undamped free tilt/yaw waves at spin `omega`:
-    /// the roots of `(k_g - I_x w^2)(k_p - I_z w^2) - (I_b omega w)^2 = 0`, ascending.
-    pub fn tilt_yaw_frequencies(&self, omega: f64) -> [f64; 2] {
-        let (a, b) = (self.i_bx * self.i_bz, self.i_b * omega);
-        // a w^4 - (k_g I_z + k_p I_x + b^2) w^2 + k_g k_p = 0
-        let p = self.k_bgamma * self.i_bz + self.k_bpsi * self.i_bx + b * b;
-        let q = self.k_bgamma * self.k_bpsi;
-        let disc = (p * p - 4.0 * a * q).max(0.0).sqrt();
-        let hi = (p + disc) / (2.0 * a);
-        let lo = q / (a * hi);
-        [lo.sqrt(), hi.sqrt()]
-    }
-}
-
-/// The out-of-plane sources of one assembly (SPEC §13), material angles theta as §6.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct LateralSources {
-    /// Ply steer alpha_ps(theta): a pseudo-steer of the tread base line (rad).
-    pub ply_steer: Fourier,
-    /// Conicity gamma_c(theta): a pseudo-camber (rad).
-    pub conicity: Fourier,
-    /// Relative lateral tread-stiffness variation e_y(theta): k'_Y (1 + e_y).
-    pub stiffness: Fourier,
-    /// Machine steer misalignment alpha_m (rad), fixed to the machine.
-    pub machine_steer: f64,
-    /// Machine camber misalignment gamma_m (rad), fixed to the machine.
-    pub machine_camber: f64,
-    /// Lateral offset d (m, +Y) of the unbalance mass: the couple unbalance.
-    pub lateral_offset: f64,
-    /// Two-plane counterbalance: the couple unbalance's moments are cancelled on the rim.
-    pub two_plane: bool,
-}
-
-impl LateralSources {
-    /// True when nothing out of plane acts (the lateral answer is zero).
-    pub fn is_none(&self) -> bool {
-        self.ply_steer.is_zero()
-            && self.conicity.is_zero()
-            && self.machine_steer == 0.0
-            && self.machine_camber == 0.0
-            && self.lateral_offset == 0.0
-    }
-
-    /// The sources of the tire turned over on the rim (a rotation by pi about Z:
-    /// X -> -X, Y -> -Y, theta -> -theta): conicity changes sign, ply steer keeps it
-    /// (a steer angle about Z is unchanged by the rotation), every angle is mirrored,
-    /// the unbalance's lateral offset changes sign; the machine's own alignment stays.
-    pub fn flipped(&self) -> LateralSources {
-        let mirror = |f: &Fourier, s: f64| Fourier {
-            cos: f.cos.iter().map(|c| s * c).collect(),
-            sin: f.sin.iter().map(|c| -s * c).collect(),
+/// `K - nu^2 M + i nu (C + G)` of the free belt out of plane at angular frequency
+/// `nu` (rad/s): the gyroscopic coupling `G` of `belt`'s spin.
+pub fn dynamic_matrix(belt: &LateralBelt, nu: f64) -> Matrix3<C64> {
+    let c = belt.velocity_matrix();
+    Matrix3::from_fn(|r, col| {
+        let k = if r == col {
+            belt.stiffness[r] - nu * nu * belt.mass[r]
+        } else {
+            0.0
         };
-        LateralSources {
-            ply_steer: mirror(&self.ply_steer, 1.0),
-            conicity: mirror(&self.conicity, -1.0),
-            stiffness: mirror(&self.stiffness, 1.0),
-            lateral_offset: -self.lateral_offset,
-            ..self.clone()
-        }
-    }
+        C64::new(k, nu * c[(r, col)])
+    })
 }
 
 /// Spindle harmonics of the out-of-plane answer, ISO axes (SPEC §13).
@@ -284,12 +161,12 @@ impl OrderTerms {
 
 /// The lateral fast model of one (tire, load, speed, machine).
 #[derive(Debug, Clone)]
-pub struct LateralModel {
+pub struct LateralLinearModel {
     /// Signed spin (rad/s).
     pub omega: f64,
-    /// The belt and tread out of plane.
-    pub belt: LateralBelt,
     tire: Tire,
+    /// The machine's steer and camber misalignment (rad).
+    alignment: (f64, f64),
     orders: Vec<OrderTerms>,
     /// Nominal R_e (the unbalance radius by default).
     effective_radius: f64,
@@ -312,11 +189,10 @@ struct PatchChange {
     phi_x: f64,
 }
 
-impl LateralModel {
+impl LateralLinearModel {
     /// Build the lateral model about `setup`'s static state for orders 0..=n_orders.
-    pub fn new(setup: &Setup, n_orders: usize, belt: &LateralBelt) -> Result<LateralModel> {
+    pub fn new(setup: &Setup, n_orders: usize) -> Result<LateralLinearModel> {
         crate::error::size_in("n_harmonics", n_orders, 1, crate::limits::MAX_ORDERS)?;
-        crate::error::non_negative("k_tread_y", belt.k_tread_y)?;
         let tire = setup.tire;
         let grid = setup.prepared.grid;
         let road = Road::at_belt(
@@ -331,7 +207,7 @@ impl LateralModel {
         let sigma = setup.omega.signum();
         let r0 = tire.free_radius();
         let h_c = road.distance;
-        let kappa = belt.k_tread_y * tire.r * grid.dphi;
+        let kappa = tire.k_tread_y * tire.r * grid.dphi;
         let n = grid.len;
         let first = state.active.iter().position(|&a| a);
         let last = state.active.iter().rposition(|&a| a);
@@ -493,14 +369,15 @@ impl LateralModel {
 
         let orders = (0..=n_orders)
             .map(|k| {
-                let laid = belt.k_tread_y > 0.0;
+                let laid = tire.k_tread_y > 0.0;
                 order_terms(k, sigma, &patch, &changes, kappa, grid.dphi, h_c, r0, laid)
             })
             .collect();
-        Ok(LateralModel {
+        let machine = setup.prepared.machine;
+        Ok(LateralLinearModel {
             omega: setup.omega,
-            belt: *belt,
             tire,
+            alignment: (machine.steer, machine.camber),
             orders,
             effective_radius: setup.effective_radius,
             q0: setup.q0,
@@ -514,7 +391,7 @@ impl LateralModel {
 
     /// `self + a * other` for every number of the model (spin, R_e, the static state,
     /// every order's terms), the tire and belt kept: a first-order expansion's step.
-    fn add_scaled(&mut self, a: f64, other: &LateralModel) {
+    fn add_scaled(&mut self, a: f64, other: &LateralLinearModel) {
         let ac = C64::new(a, 0.0);
         self.omega += a * other.omega;
         self.effective_radius += a * other.effective_radius;
@@ -539,12 +416,11 @@ impl LateralModel {
         &self,
         inplane: &LinearModel,
         nu: &NonUniformity,
-        src: &LateralSources,
     ) -> Result<(LinearResponse, LateralResponse)> {
         let belt = inplane.belt_response(nu)?;
         Ok((
             inplane.response_of(&belt, nu)?,
-            self.response_to(&belt, nu, src, false)?,
+            self.response_to(&belt, nu, false)?,
         ))
     }
 
@@ -556,28 +432,21 @@ impl LateralModel {
         &self,
         inplane: &LinearModel,
         nu: &NonUniformity,
-        src: &LateralSources,
         held: bool,
     ) -> Result<LateralResponse> {
         let ib = inplane.belt_response(nu)?;
-        self.response_to(&ib, nu, src, held)
+        self.response_to(&ib, nu, held)
     }
 
-    /// [`LateralModel::response`] for a given in-plane belt response.
+    /// [`LateralLinearModel::response`] for a given in-plane belt response (of
+    /// [`LinearModel::belt_response`] for the same `nu`).
     pub fn response_to(
         &self,
         ib: &BeltResponse,
         nu: &NonUniformity,
-        src: &LateralSources,
         held: bool,
     ) -> Result<LateralResponse> {
-        for (name, f) in [
-            ("ply_steer", &src.ply_steer),
-            ("conicity", &src.conicity),
-            ("lateral_stiffness_variation", &src.stiffness),
-        ] {
-            f.validate(name)?;
-        }
+        nu.lateral.validate()?;
         let sigma = self.omega.signum();
         let w = self.omega.abs();
         let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
@@ -592,10 +461,13 @@ impl LateralModel {
             };
             C64::new(a, sigma * b)
         };
-        let scale = 1.0 + cs(&src.stiffness, 0).re;
-        let a0 = cs(&src.ply_steer, 0).re + src.machine_steer;
-        let g0 = cs(&src.conicity, 0).re + src.machine_camber;
-        let kmat = Matrix3::from_diagonal(&Vector3::from(self.belt.stiffness()));
+        let lat = &nu.lateral;
+        let conicity = lat.effective_conicity();
+        let belt = LateralBelt::new(&self.tire, self.omega);
+        let scale = 1.0 + cs(&lat.stiffness, 0).re;
+        let a0 = cs(&lat.ply_steer, 0).re + self.alignment.0;
+        let g0 = cs(&conicity, 0).re + self.alignment.1;
+        let kmat = Matrix3::from_diagonal(&belt.stiffness);
         // --- mean ---
         let t0 = &self.orders[0];
         let l0 = t0.contact_matrix(scale).map(|z| z.re);
@@ -606,7 +478,7 @@ impl LateralModel {
             Vector3::zeros()
         } else {
             (kmat - l0).lu().solve(&s0).ok_or_else(|| {
-                Error::invalid("k_by", self.belt.k_by, "a regular lateral belt stiffness")
+                Error::invalid("k_by", self.tire.k_by, "a regular lateral belt stiffness")
             })?
         };
         let u = [p_static[2] + a0, p_static[1] + g0, p_static[1]];
@@ -634,14 +506,21 @@ impl LateralModel {
             Vector3::zeros()
         } else {
             (kmat - l0).lu().solve(&f_mean).ok_or_else(|| {
-                Error::invalid("k_by", self.belt.k_by, "a regular lateral belt stiffness")
+                Error::invalid("k_by", self.tire.k_by, "a regular lateral belt stiffness")
             })?
         };
         let contact_mean = f_mean + l0 * p_mean;
         // --- harmonics ---
         let unb = unbalance_phasor(m_a, r_ua, self.omega, theta_a);
-        let d = src.lateral_offset;
-        let couple = Vector3::new(C64::new(0.0, 0.0), unb[1] * d, unb[0] * d);
+        let d = nu.unbalance.map_or(0.0, |u| u.lateral_offset);
+        // the couple (d F_Z, -d F_X) of the phasor's real and imaginary parts
+        let (cx_re, cz_re) = unbalance_couple(d, &unb.map(|z| z.re));
+        let (cx_im, cz_im) = unbalance_couple(d, &unb.map(|z| z.im));
+        let couple = Vector3::new(
+            C64::new(0.0, 0.0),
+            C64::new(cx_re, cx_im),
+            C64::new(cz_re, cz_im),
+        );
         let mut phasors = Vec::with_capacity(self.n_orders());
         let mut contact = Vec::with_capacity(self.n_orders());
         for k in 1..=self.n_orders() {
@@ -655,9 +534,9 @@ impl LateralModel {
                 cs(&nu.stiffness, k),
             ]);
             let (ca, cg, ce) = (
-                cs(&src.ply_steer, k),
-                cs(&src.conicity, k),
-                cs(&src.stiffness, k),
+                cs(&lat.ply_steer, k),
+                cs(&conicity, k),
+                cs(&lat.stiffness, k),
             );
             let sc = C64::new(scale, 0.0);
             let mut f = (t.ply * sc) * ca
@@ -674,7 +553,7 @@ impl LateralModel {
                 if k == 1 {
                     rhs += couple;
                 }
-                (self.belt.dynamic_matrix(nu_k, self.omega, m_a) - l)
+                (dynamic_matrix(&belt, nu_k) - l)
                     .lu()
                     .solve(&rhs)
                     .ok_or_else(|| {
@@ -686,7 +565,7 @@ impl LateralModel {
             contact.push(f);
         }
         // --- spindle ---
-        let (kb, cb) = (self.belt.stiffness(), self.belt.damping());
+        let (kb, cb) = (belt.stiffness, belt.damping);
         let fs_mean = ring.stiffness.component_mul(&ib.mean);
         let (fy0, mx0, mz0) = if held {
             (contact_mean[0], contact_mean[1], contact_mean[2])
@@ -712,7 +591,7 @@ impl LateralModel {
                 let mut fs = Vector3::from_fn(|r, _| {
                     x[r] * C64::new(ring.stiffness[r], nu_k * ring.damping[r])
                 });
-                if k == 1 && m_a > 0.0 && nu.counterbalance {
+                if k == 1 && m_a > 0.0 && nu.counterbalance.is_on() {
                     fs -= unb;
                 }
                 let spring = |i: usize| p[i] * C64::new(kb[i], nu_k * cb[i]);
@@ -721,7 +600,7 @@ impl LateralModel {
                     spring(1) + p[0] * fs_mean[1] + fs[1] * p_mean[0] - x[1] * fy0 - fy * ib.mean[1];
                 let mut mz =
                     spring(2) - x[0] * fy0 - fy * ib.mean[0] + p[0] * fs_mean[0] + fs[0] * p_mean[0];
-                if k == 1 && src.two_plane {
+                if k == 1 && nu.counterbalance == Counterbalance::TwoPlane {
                     mx -= couple[1];
                     mz -= couple[2];
                 }
@@ -919,13 +798,13 @@ fn order_terms(
 }
 
 /// The in-plane [`Expansion`] with the lateral model expanded beside it, from the same
-/// setups: `(LinearModel, LateralModel)` for relative changes of some tire fields.
+/// setups: `(LinearModel, LateralLinearModel)` for relative changes of some tire fields.
 #[derive(Debug, Clone)]
 pub struct LateralExpansion {
     /// The in-plane expansion.
     pub inplane: Expansion,
-    base: LateralModel,
-    derivatives: Vec<LateralModel>,
+    base: LateralLinearModel,
+    derivatives: Vec<LateralLinearModel>,
 }
 
 impl LateralExpansion {
@@ -937,7 +816,6 @@ impl LateralExpansion {
         n_orders: usize,
         fields: &[String],
         opts: &crate::contact::ContactOptions,
-        belt: &LateralBelt,
     ) -> Result<LateralExpansion> {
         let (base, derivatives) = expand(
             tire,
@@ -946,10 +824,10 @@ impl LateralExpansion {
                 let setup = expansion_setup(tire, t, load, speed, opts)?;
                 Ok((
                     LinearModel::new(&setup, n_orders)?,
-                    LateralModel::new(&setup, n_orders, belt)?,
+                    LateralLinearModel::new(&setup, n_orders)?,
                 ))
             },
-            |m: &mut (LinearModel, LateralModel), a, o: &(LinearModel, LateralModel)| {
+            |m: &mut (LinearModel, LateralLinearModel), a, o: &(LinearModel, LateralLinearModel)| {
                 m.0.add_scaled(a, &o.0);
                 m.1.add_scaled(a, &o.1);
             },
@@ -967,7 +845,7 @@ impl LateralExpansion {
     }
 
     /// The expanded models for relative changes `f` (one per field) of the tire.
-    pub fn model(&self, f: &[f64]) -> Result<(LinearModel, LateralModel)> {
+    pub fn model(&self, f: &[f64]) -> Result<(LinearModel, LateralLinearModel)> {
         let inplane = self.inplane.model(f)?;
         let mut lateral = self.base.clone();
         for (d, &fi) in self.derivatives.iter().zip(f) {
