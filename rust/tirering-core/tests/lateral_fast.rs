@@ -18,7 +18,9 @@ use tirering_core::contact::ContactOptions;
 use tirering_core::linear::LinearModel;
 use tirering_core::linear::lateral::{LateralLinearModel, LateralResponse};
 use tirering_core::machine::{Direction, Machine};
-use tirering_core::nonuniformity::{Counterbalance, Fourier, LateralSources as TireSources, NonUniformity};
+use tirering_core::nonuniformity::{
+    Counterbalance, Fourier, LateralSources as TireSources, NonUniformity,
+};
 use tirering_core::setup::Setup;
 
 type C64 = Complex<f64>;
@@ -72,7 +74,14 @@ struct Case {
     lateral: LateralLinearModel,
 }
 
-fn case(load: f64, kmh: f64, drum: Option<f64>, direction: Direction, spacing: f64, tire: &Tire) -> Case {
+fn case(
+    load: f64,
+    kmh: f64,
+    drum: Option<f64>,
+    direction: Direction,
+    spacing: f64,
+    tire: &Tire,
+) -> Case {
     aligned_case(load, kmh, drum, direction, spacing, tire, (0.0, 0.0))
 }
 
@@ -108,7 +117,11 @@ fn aligned_case(
 
 fn respond(c: &Case, src: &LateralSources, base: &NonUniformity, held: bool) -> LateralResponse {
     let m = c.setup.prepared.machine;
-    assert_eq!((m.steer, m.camber), (src.machine_steer, src.machine_camber), "the case's alignment");
+    assert_eq!(
+        (m.steer, m.camber),
+        (src.machine_steer, src.machine_camber),
+        "the case's alignment"
+    );
     c.lateral.response(&c.inplane, &src.nu(base), held).unwrap()
 }
 
@@ -136,26 +149,43 @@ fn conicity(gamma: f64) -> LateralSources {
 /// leading edge at its entry instant (the belt state interpolated within the step,
 /// implicit); the belt by Newmark average acceleration with the gyroscopic coupling.
 /// Returns the spindle `[Fy, Mx, Mz]` over the last revolution, sampled per step.
-fn stepped(c: &Case, src: &LateralSources, nu: &NonUniformity, revolutions: usize) -> (usize, [Vec<f64>; 3]) {
+fn stepped(
+    c: &Case,
+    src: &LateralSources,
+    nu: &NonUniformity,
+    revolutions: usize,
+) -> (usize, [Vec<f64>; 3]) {
     use nalgebra::{Matrix3, Vector3};
     use tirering_core::contact::Road;
     let s = &c.setup;
     let tire = s.tire;
     let grid = s.prepared.grid;
-    let road = Road::at_belt(s.loaded_radius, s.effective_radius, &s.q0, tire.r, s.prepared.machine.drum_radius);
+    let road = Road::at_belt(
+        s.loaded_radius,
+        s.effective_radius,
+        &s.q0,
+        tire.r,
+        s.prepared.machine.drum_radius,
+    );
     let omega = s.omega;
     let sigma = omega.signum();
     let dphi = grid.dphi;
     let dt = dphi / omega.abs();
     let per_rev = (2.0 * PI / dphi).round() as usize;
-    assert!((per_rev as f64 * dphi - 2.0 * PI).abs() < 1e-9, "whole steps per revolution");
+    assert!(
+        (per_rev as f64 * dphi - 2.0 * PI).abs() < 1e-9,
+        "whole steps per revolution"
+    );
     let r0 = tire.r + tire.h0;
     let h_c = road.distance;
     let ds = tire.r * dphi;
     let nodes: Vec<usize> = (0..grid.len).filter(|&j| s.state.active[j]).collect();
     let x: Vec<f64> = nodes.iter().map(|&j| -road.tip(grid.phi(j)).0).collect();
     let z: Vec<f64> = nodes.iter().map(|&j| -road.tip(grid.phi(j)).1).collect();
-    let nf: Vec<f64> = nodes.iter().map(|&j| s.solution.line_load[j] * ds).collect();
+    let nf: Vec<f64> = nodes
+        .iter()
+        .map(|&j| s.solution.line_load[j] * ds)
+        .collect();
     let phi_e = s.solution.phi_entry;
     let x_e = -road.tip(phi_e).0;
     // the entering node and the fraction of a step since its tip was laid
@@ -175,7 +205,9 @@ fn stepped(c: &Case, src: &LateralSources, nu: &NonUniformity, revolutions: usiz
     let kk = [tire.k_by, tire.k_bgamma, tire.k_bpsi];
     let mm = [tire.m_b, tire.i_bx, tire.i_bz];
     let zeta = [tire.zeta_by, tire.zeta_bgamma, tire.zeta_bpsi];
-    let cc: Vec<f64> = (0..3).map(|i| 2.0 * zeta[i] * (kk[i] * mm[i]).sqrt()).collect();
+    let cc: Vec<f64> = (0..3)
+        .map(|i| 2.0 * zeta[i] * (kk[i] * mm[i]).sqrt())
+        .collect();
     let stiff = Matrix3::from_diagonal(&Vector3::new(kk[0], kk[1], kk[2]));
     let mut damp = Matrix3::from_diagonal(&Vector3::new(cc[0], cc[1], cc[2]));
     damp[(1, 2)] -= tire.i_b * omega;
@@ -183,7 +215,9 @@ fn stepped(c: &Case, src: &LateralSources, nu: &NonUniformity, revolutions: usiz
     let f_n: f64 = nf.iter().sum();
     let theta = |j: usize, t: f64| grid.phi(nodes[j]) - omega * t;
     // tips laid at t = 0 with the belt at rest
-    let mut tip: Vec<f64> = (0..nodes.len()).map(|j| offset(theta(j, 0.0), x_e)).collect();
+    let mut tip: Vec<f64> = (0..nodes.len())
+        .map(|j| offset(theta(j, 0.0), x_e))
+        .collect();
     let (mut p, mut v, mut a) = (Vector3::<f64>::zeros(), Vector3::zeros(), Vector3::zeros());
     let couple = |t: f64| {
         let ang = theta_a + omega * t;
@@ -235,7 +269,9 @@ fn stepped(c: &Case, src: &LateralSources, nu: &NonUniformity, revolutions: usiz
         l[(1, 0)] += f_n;
         let f_ext = e + couple(t);
         let keff = stiff + l + damp * (2.0 / dt) + mass * (4.0 / (dt * dt));
-        let rhs = f_ext + mass * (p * (4.0 / (dt * dt)) + v * (4.0 / dt) + a) + damp * (p * (2.0 / dt) + v);
+        let rhs = f_ext
+            + mass * (p * (4.0 / (dt * dt)) + v * (4.0 / dt) + a)
+            + damp * (p * (2.0 / dt) + v);
         let pn = keff.lu().solve(&rhs).unwrap();
         let vn = (pn - p) * (2.0 / dt) - v;
         let an = (pn - p) * (4.0 / (dt * dt)) - v * (4.0 / dt) - a;
@@ -284,7 +320,6 @@ fn window_case(load: f64, kmh: f64, direction: Direction, align: (f64, f64)) -> 
     }
 }
 
-
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }
@@ -321,11 +356,19 @@ fn brush_cornering_stiffness_and_trail_with_the_belt_held() {
         // F_y = k_r alpha L^2 / 2 (forward), the X-mirror in reverse
         let sign = (x_e - x_x).signum();
         let fy = sign * kr * alpha * l * l / 2.0;
-        assert!(close(r.fy.0, fy, 2e-3), "{direction:?} Fy {} closed {fy}", r.fy.0);
+        assert!(
+            close(r.fy.0, fy, 2e-3),
+            "{direction:?} Fy {} closed {fy}",
+            r.fy.0
+        );
         // M_z = k_r alpha int X (X_e - X) dX over the patch (dX > 0)
         let prim = |x: f64| x_e * x * x / 2.0 - x * x * x / 3.0;
         let mz = kr * alpha * (prim(x_e.max(x_x)) - prim(x_e.min(x_x)));
-        assert!(close(r.mz.0, mz, 5e-3), "{direction:?} Mz {} closed {mz}", r.mz.0);
+        assert!(
+            close(r.mz.0, mz, 5e-3),
+            "{direction:?} Mz {} closed {mz}",
+            r.mz.0
+        );
         // the trail: L/6 behind the patch centre (the centre of pressure of a
         // triangle)
         let centre = (x_e + x_x) / 2.0;
@@ -355,8 +398,16 @@ fn conicity_force_same_in_reverse_opposite_when_flipped() {
         let symmetric = -2.0 / 3.0 * kr * gamma * a.powi(3) / r0;
         let prim = |x: f64| x_e * x_e * x - x * x * x / 3.0;
         let exact = -kr * gamma / (2.0 * r0) * (prim(x_e) - prim(x_x)).abs();
-        assert!(close(r.fy.0, exact, 2e-3), "{direction:?} {} {exact}", r.fy.0);
-        assert!(close(r.fy.0, symmetric, 5e-3), "{direction:?} {} {symmetric}", r.fy.0);
+        assert!(
+            close(r.fy.0, exact, 2e-3),
+            "{direction:?} {} {exact}",
+            r.fy.0
+        );
+        assert!(
+            close(r.fy.0, symmetric, 5e-3),
+            "{direction:?} {} {symmetric}",
+            r.fy.0
+        );
         assert!(r.fy.0 < 0.0, "a top leaning to -Y pushes toward -Y");
         let flipped = run(&c, &conicity(gamma).flipped(), true);
         assert!(close(flipped.fy.0, -r.fy.0, 1e-12));
@@ -366,7 +417,10 @@ fn conicity_force_same_in_reverse_opposite_when_flipped() {
     }
     // reverse: Fy, Mx keep their sign, Mz changes it
     let (f, b) = (out[0], out[1]);
-    assert!(close(f.0, b.0, 1e-2) && close(f.1, b.1, 1e-2), "{f:?} {b:?}");
+    assert!(
+        close(f.0, b.0, 1e-2) && close(f.1, b.1, 1e-2),
+        "{f:?} {b:?}"
+    );
     assert!(f.2 * b.2 < 0.0, "{f:?} {b:?}");
 }
 
@@ -376,14 +430,22 @@ fn ply_steer_and_conicity_scale_with_a_squared_and_a_cubed() {
     let at = |load: f64| {
         let c = case(load, 5.0, None, Direction::Forward, FINE, &tire);
         let (kr, .., a) = patch(&c);
-        (kr, a, run(&c, &ply(0.01), true).fy.0, run(&c, &conicity(0.01), true).fy.0)
+        (
+            kr,
+            a,
+            run(&c, &ply(0.01), true).fy.0,
+            run(&c, &conicity(0.01), true).fy.0,
+        )
     };
     let (k3, a3, p3, c3) = at(3000.0);
     let (k6, a6, p6, c6) = at(6000.0);
     let (ply_ratio, con_ratio) = (p6 / p3, c6 / c3);
     let q = a6 / a3;
     assert!(close(ply_ratio, k6 / k3 * q * q, 4e-3), "{ply_ratio} {q}");
-    assert!(close(con_ratio, k6 / k3 * q * q * q, 4e-3), "{con_ratio} {q}");
+    assert!(
+        close(con_ratio, k6 / k3 * q * q * q, 4e-3),
+        "{con_ratio} {q}"
+    );
     // they do scale differently: a^3 against a^2
     assert!(q > 1.2 && close(con_ratio / ply_ratio, q, 5e-3), "{q}");
 }
@@ -420,9 +482,18 @@ fn lateral_stiffness_variation_under_ply_steer_is_patch_weighted() {
         let c_sigma = C64::from_polar(eps, sigma * theta1);
         let phasor = z * c_sigma * (kr * alpha);
         let h1 = r.fy.1[0];
-        assert!(close(h1.amplitude, phasor.norm(), 3e-3), "{direction:?} {} {}", h1.amplitude, phasor.norm());
+        assert!(
+            close(h1.amplitude, phasor.norm(), 3e-3),
+            "{direction:?} {} {}",
+            h1.amplitude,
+            phasor.norm()
+        );
         let phase = (-phasor.arg()).rem_euclid(2.0 * PI);
-        assert!((h1.phase - phase).abs() < 3e-3, "{direction:?} {} {phase}", h1.phase);
+        assert!(
+            (h1.phase - phase).abs() < 3e-3,
+            "{direction:?} {} {phase}",
+            h1.phase
+        );
         // quasi-static: the weight makes it k_r alpha eps L^2/2 times ~0.99
         let l = c.setup.solution.contact_length;
         let ratio = h1.amplitude / (kr * alpha * eps * l * l / 2.0);
@@ -495,7 +566,10 @@ fn couple_unbalance_is_the_gyroscopic_two_dof_belt() {
             assert!(close(got.amplitude, want.norm(), 1e-3), "{kmh} {name}");
             assert!((got.phase - phase).abs() < 1e-3, "{kmh} {name}");
         }
-        assert!(r.fy.1[0].amplitude < 1e-9 * r.mx.1[0].amplitude, "y_b stays 0");
+        assert!(
+            r.fy.1[0].amplitude < 1e-9 * r.mx.1[0].amplitude,
+            "y_b stays 0"
+        );
     }
 }
 
@@ -521,7 +595,10 @@ fn tilt_and_yaw_waves_split_with_speed_keeping_their_product() {
         for w in [lo, hi] {
             let a = dynamic_matrix(&belt, w);
             let det = a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)];
-            assert!(det.norm() < 1e-9 * (tire.k_bgamma * tire.k_bpsi), "{omega} {w}");
+            assert!(
+                det.norm() < 1e-9 * (tire.k_bgamma * tire.k_bpsi),
+                "{omega} {w}"
+            );
         }
         if omega >= 0.0 {
             assert!(hi - lo > last_gap, "the waves split as the spin grows");
@@ -598,12 +675,20 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
             let scale = f.1.iter().map(|x| x.amplitude).fold(f.0.abs(), f64::max);
             // second order in the stiffness variation (1 %) is left out of the fast
             // solver: 1e-4 of the answer
-            assert!((f.0 - mean).abs() < 1e-4 * scale, "{kmh} {i} mean {} {mean}", f.0);
+            assert!(
+                (f.0 - mean).abs() < 1e-4 * scale,
+                "{kmh} {i} mean {} {mean}",
+                f.0
+            );
             for k in 0..2 {
                 let (a, b) = (f.1[k], h[k]);
                 let za = C64::from_polar(a.amplitude, -a.phase);
                 let zb = C64::from_polar(b.amplitude, -b.phase);
-                assert!((za - zb).norm() < 2e-4 * scale, "{kmh} {i} H{} {a:?} {b:?}", k + 1);
+                assert!(
+                    (za - zb).norm() < 2e-4 * scale,
+                    "{kmh} {i} H{} {a:?} {b:?}",
+                    k + 1
+                );
             }
         }
     }
@@ -635,13 +720,22 @@ fn static_lateral(
     let s = &c.setup;
     let tire = s.tire;
     let grid = s.prepared.grid;
-    let road = tirering_core::contact::Road::at_belt(s.loaded_radius, s.effective_radius, q, tire.r, s.prepared.machine.drum_radius);
+    let road = tirering_core::contact::Road::at_belt(
+        s.loaded_radius,
+        s.effective_radius,
+        q,
+        tire.r,
+        s.prepared.machine.drum_radius,
+    );
     let r0 = tire.r + tire.h0;
     let h_c = road.distance;
     let ds = tire.r * grid.dphi;
     let e0 = src.stiffness.eval(0.0);
     let kap = tire.k_tread_y * ds * (1.0 + e0);
-    let (a, g) = (src.ply_steer.eval(0.0) + src.machine_steer, src.conicity.eval(0.0) + src.machine_camber);
+    let (a, g) = (
+        src.ply_steer.eval(0.0) + src.machine_steer,
+        src.conicity.eval(0.0) + src.machine_camber,
+    );
     let sigma = s.omega.signum();
     let x_e = -road.tip(sol.phi_entry).0;
     let (x_x, z_x) = {
@@ -675,7 +769,11 @@ fn static_lateral(
     let p = (k - l).lu().solve(&f0).unwrap();
     let fy = tire.k_by * p[0];
     let (fsx, fsz) = (tire.k_bx * q[0], tire.k_bz * q[1]);
-    [fy, tire.k_bgamma * p[1] + p[0] * fsz - q[1] * fy, tire.k_bpsi * p[2] - q[0] * fy + p[0] * fsx]
+    [
+        fy,
+        tire.k_bgamma * p[1] + p[0] * fsz - q[1] * fy,
+        tire.k_bpsi * p[2] - q[0] * fy + p[0] * fsx,
+    ]
 }
 
 #[test]
@@ -689,15 +787,34 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
         machine_steer: 0.001,
         ..LateralSources::default()
     };
-    for (drum, direction) in [(None, Direction::Forward), (Some(0.4267), Direction::Reverse)] {
-        let c = aligned_case(4000.0, 80.0, drum, direction, 2e-3, &tire, (src.machine_steer, 0.0));
+    for (drum, direction) in [
+        (None, Direction::Forward),
+        (Some(0.4267), Direction::Reverse),
+    ] {
+        let c = aligned_case(
+            4000.0,
+            80.0,
+            drum,
+            direction,
+            2e-3,
+            &tire,
+            (src.machine_steer, 0.0),
+        );
         let s = &c.setup;
         let ds = tire.r * s.prepared.grid.dphi;
         // a uniform run-out (input 0) and a uniform tread-stiffness change (input 1)
         for (input, step) in [(0usize, 2e-6), (1usize, 2e-4)] {
             let nu_of = |h: f64| NonUniformity {
-                runout: if input == 0 { Fourier::harmonic(0, h, 0.0) } else { Fourier::zero() },
-                stiffness: if input == 1 { Fourier::harmonic(0, h, 0.0) } else { Fourier::zero() },
+                runout: if input == 0 {
+                    Fourier::harmonic(0, h, 0.0)
+                } else {
+                    Fourier::zero()
+                },
+                stiffness: if input == 1 {
+                    Fourier::harmonic(0, h, 0.0)
+                } else {
+                    Fourier::zero()
+                },
                 ..NonUniformity::uniform()
             };
             let fast = |h: f64| {
@@ -732,10 +849,18 @@ fn patch_modulation_matches_central_differences_of_contact_solves() {
             let r0 = reference(0.0);
             for i in 0..3 {
                 // the mean itself, and its change with the in-plane input
-                assert!(close(f0[i], r0[i], 1e-9), "{drum:?} {i}: {} {}", f0[i], r0[i]);
+                assert!(
+                    close(f0[i], r0[i], 1e-9),
+                    "{drum:?} {i}: {} {}",
+                    f0[i],
+                    r0[i]
+                );
                 let slope_fast = (fp[i] - f0[i]) / step;
                 let slope_ref = (rp[i] - rm[i]) / (2.0 * step);
-                assert!(close(slope_fast, slope_ref, 1e-4), "{drum:?} {input} {i}: {slope_fast:e} {slope_ref:e}");
+                assert!(
+                    close(slope_fast, slope_ref, 1e-4),
+                    "{drum:?} {input} {i}: {slope_fast:e} {slope_ref:e}"
+                );
             }
         }
     }
@@ -778,7 +903,10 @@ fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
     let nu_m = NonUniformity {
         runout: mirrored(&nu.runout, 1.0),
         stiffness: mirrored(&nu.stiffness, 1.0),
-        unbalance: nu.unbalance.map(|u| Unbalance { angle: -u.angle, ..u }),
+        unbalance: nu.unbalance.map(|u| Unbalance {
+            angle: -u.angle,
+            ..u
+        }),
         ..nu.clone()
     };
     let src_m = LateralSources {
@@ -790,14 +918,39 @@ fn reverse_is_the_x_mirror_of_the_mirrored_tire() {
     };
     for drum in [None, Some(0.4267)] {
         let align = |s: &LateralSources| (s.machine_steer, s.machine_camber);
-        let f = aligned_case(4000.0, 90.0, drum, Direction::Forward, 2e-3, &tire, align(&src));
-        let r = aligned_case(4000.0, 90.0, drum, Direction::Reverse, 2e-3, &tire, align(&src_m));
+        let f = aligned_case(
+            4000.0,
+            90.0,
+            drum,
+            Direction::Forward,
+            2e-3,
+            &tire,
+            align(&src),
+        );
+        let r = aligned_case(
+            4000.0,
+            90.0,
+            drum,
+            Direction::Reverse,
+            2e-3,
+            &tire,
+            align(&src_m),
+        );
         let a = respond(&f, &src, &nu, false);
         let b = respond(&r, &src_m, &nu_m, false);
         // Fy, Mx keep; Mz changes sign; the wheel angle counts in the running direction
-        for (x, y, s) in [(&a.fy, &b.fy, 1.0), (&a.mx, &b.mx, 1.0), (&a.mz, &b.mz, -1.0)] {
+        for (x, y, s) in [
+            (&a.fy, &b.fy, 1.0),
+            (&a.mx, &b.mx, 1.0),
+            (&a.mz, &b.mz, -1.0),
+        ] {
             let scale = x.1.iter().map(|h| h.amplitude).fold(x.0.abs(), f64::max);
-            assert!((x.0 - s * y.0).abs() < 1e-7 * scale, "{drum:?} mean {} {}", x.0, y.0);
+            assert!(
+                (x.0 - s * y.0).abs() < 1e-7 * scale,
+                "{drum:?} mean {} {}",
+                x.0,
+                y.0
+            );
             for (hx, hy) in x.1.iter().zip(&y.1) {
                 let zx = C64::from_polar(hx.amplitude, -hx.phase);
                 let zy = C64::from_polar(hy.amplitude, -hy.phase) * s;
@@ -824,7 +977,10 @@ fn without_lateral_sources_the_in_plane_solver_is_untouched() {
         }),
         ..NonUniformity::uniform()
     };
-    assert!(!tirering_core::lateral::has_sources(&nu, &setup.prepared.machine));
+    assert!(!tirering_core::lateral::has_sources(
+        &nu,
+        &setup.prepared.machine
+    ));
     let count = |f: &dyn Fn()| {
         let before = factorisations().0;
         f();
@@ -888,11 +1044,21 @@ fn first_order_expansion_tracks_fresh_models() {
             .unwrap();
         // second order in f: ~1e-3 of the answer
         let tol = if f[0] == 0.0 { 1e-12 } else { 2e-3 };
-        for (a, b) in [(&got.fy, &fresh.fy), (&got.mx, &fresh.mx), (&got.mz, &fresh.mz)] {
+        for (a, b) in [
+            (&got.fy, &fresh.fy),
+            (&got.mx, &fresh.mx),
+            (&got.mz, &fresh.mz),
+        ] {
             assert!(close(a.0, b.0, tol), "{f:?} mean {} {}", a.0, b.0);
             let (ha, hb) = (a.1[0], b.1[0]);
-            assert!(close(ha.amplitude, hb.amplitude, tol), "{f:?} {ha:?} {hb:?}");
-            assert!((ha.phase - hb.phase).abs() < tol.max(1e-9), "{f:?} {ha:?} {hb:?}");
+            assert!(
+                close(ha.amplitude, hb.amplitude, tol),
+                "{f:?} {ha:?} {hb:?}"
+            );
+            assert!(
+                (ha.phase - hb.phase).abs() < tol.max(1e-9),
+                "{f:?} {ha:?} {hb:?}"
+            );
         }
     }
 }
@@ -911,11 +1077,133 @@ fn overall_peak_to_peak_is_that_of_the_harmonic_sum() {
         // the sum sampled on 7200 points, independently
         let (lo, hi) = (0..7200).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), n| {
             let chi = 2.0 * PI * n as f64 / 7200.0;
-            let v: f64 = x.1.iter().map(|h| h.amplitude * (h.order as f64 * chi - h.phase).cos()).sum();
+            let v: f64 =
+                x.1.iter()
+                    .map(|h| h.amplitude * (h.order as f64 * chi - h.phase).cos())
+                    .sum();
             (lo.min(v), hi.max(v))
         });
         // 360 points against 7200: within (pi k / 360)^2 / 2 of the largest term
-        assert!(close(r.peak_to_peak[i], hi - lo, 2e-4), "{i}: {} {}", r.peak_to_peak[i], hi - lo);
+        assert!(
+            close(r.peak_to_peak[i], hi - lo, 2e-4),
+            "{i}: {} {}",
+            r.peak_to_peak[i],
+            hi - lo
+        );
         assert!(r.peak_to_peak[i] <= hi - lo + 1e-12);
+    }
+}
+
+/// Every source at once (the §13 bench assembly): constant ply steer and conicity
+/// beside a 0.2 mm first-order run-out (RFV into LFV), a first-order ply steer, a
+/// second-order conicity, a 5 % lateral stiffness variation and a 15 g unbalance
+/// 50 mm off the centre plane.
+fn bench_assembly() -> (LateralSources, NonUniformity) {
+    use tirering_core::nonuniformity::Unbalance;
+    let src = LateralSources {
+        ply_steer: Fourier::harmonic(0, 2e-3, 0.0).add(&Fourier::harmonic(1, 1e-3, 0.5)),
+        conicity: Fourier::harmonic(0, 3e-3, 0.0).add(&Fourier::harmonic(2, 1.5e-3, -0.8)),
+        stiffness: Fourier::harmonic(1, 0.05, 1.2),
+        lateral_offset: 0.05,
+        ..LateralSources::default()
+    };
+    let nu = NonUniformity {
+        runout: Fourier::harmonic(1, 0.2e-3, 0.0),
+        unbalance: Some(Unbalance {
+            mass: 0.015,
+            angle: 60f64.to_radians(),
+            radius: None,
+            lateral_offset: 0.0,
+        }),
+        ..NonUniformity::uniform()
+    };
+    (src, nu)
+}
+
+/// H1 of Fy, Mx, Mz by the fast solver and by time stepping (step `dt`, `None` the
+/// default), and the deviations (%).
+fn fast_and_time(
+    kmh: f64,
+    drum: Option<f64>,
+    direction: Direction,
+    src: &LateralSources,
+    base: &NonUniformity,
+    dt: Option<f64>,
+) -> [(f64, f64, f64); 3] {
+    use tirering_core::rolling::{RollingOptions, simulate};
+    let tire = Tire::paper_205_55r16();
+    let c = case(4000.0, kmh, drum, direction, 2e-3, &tire);
+    let fast = respond(&c, src, base, false);
+    let opts = RollingOptions {
+        dt,
+        ..RollingOptions::default()
+    };
+    let sim = simulate(&c.setup, &src.nu(base), &opts).unwrap();
+    let lat = sim.lateral.expect("a lateral run");
+    let pairs = [
+        (&fast.fy, &lat.fy_harmonics),
+        (&fast.mx, &lat.mx_harmonics),
+        (&fast.mz, &lat.mz_harmonics),
+    ];
+    pairs.map(|(a, b)| {
+        let (x, y) = (a.1[0].amplitude, b.1[0].amplitude);
+        (x, y, 100.0 * (x / y - 1.0))
+    })
+}
+
+#[test]
+#[ignore = "a study: the fast-vs-time table (cargo test -- --ignored --nocapture)"]
+fn fast_vs_time_table() {
+    let (src, nu) = bench_assembly();
+    let mut without_runout = nu.clone();
+    without_runout.runout = Fourier::zero();
+    for (title, base, dt) in [
+        ("every source, default step", &nu, None),
+        (
+            "without the run-out, step 2.5e-5 s",
+            &without_runout,
+            Some(2.5e-5),
+        ),
+    ] {
+        println!(
+            "\n{title}\n| machine | direction | km/h | Fy H1 fast / time | dev | Mx H1 | dev | Mz H1 | dev |"
+        );
+        for drum in [None, Some(0.4267)] {
+            for direction in [Direction::Forward, Direction::Reverse] {
+                for kmh in [20.0, 60.0, 100.0, 140.0, 200.0] {
+                    let r = fast_and_time(kmh, drum, direction, &src, base, dt);
+                    let cells: Vec<String> = r
+                        .iter()
+                        .map(|(a, b, d)| format!("{a:.4} / {b:.4} | {d:+.2} %"))
+                        .collect();
+                    println!(
+                        "| {drum:?} | {direction:?} | {kmh} | {} |",
+                        cells.join(" | ")
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fast_solver_agrees_with_time_stepping_at_two_speeds() {
+    // the tire's own sources and the couple unbalance (the bench assembly without the
+    // run-out): the time stepping lays a tip with the belt state of the step before,
+    // an error of first order in the step (1.45 % at 60 km/h, 4.6 % at 160 km/h with
+    // the default 1e-4 s, halving with the step); at 2.5e-5 s it is a quarter of that
+    let (src, mut nu) = bench_assembly();
+    nu.runout = Fourier::zero();
+    for (kmh, drum, direction) in [
+        (40.0, None, Direction::Forward),
+        (120.0, Some(0.4267), Direction::Reverse),
+    ] {
+        let r = fast_and_time(kmh, drum, direction, &src, &nu, Some(2.5e-5));
+        for (i, (a, b, dev)) in r.iter().enumerate() {
+            assert!(
+                dev.abs() < 1.5,
+                "{kmh} {drum:?} signal {i}: fast {a} time {b} ({dev:+.2} %)"
+            );
+        }
     }
 }

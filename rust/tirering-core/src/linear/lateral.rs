@@ -64,7 +64,9 @@ use crate::contact::bordered::NodeLinearisation;
 use crate::error::{Error, Result};
 use crate::lateral::belt::LateralBelt;
 use crate::linalg::Lu;
-use crate::nonuniformity::{Counterbalance, Fourier, NonUniformity, unbalance_couple, unbalance_phasor};
+use crate::nonuniformity::{
+    Counterbalance, Fourier, NonUniformity, unbalance_couple, unbalance_phasor,
+};
 use crate::params::Tire;
 use crate::rigid_ring::RigidRing;
 use crate::setup::Setup;
@@ -215,7 +217,11 @@ impl LateralLinearModel {
             return Err(Error::invalid("load", setup.load, "a contact patch"));
         };
         if first == 0 || last == n - 1 {
-            return Err(Error::invalid("window", grid.phi(0), "a patch inside the window"));
+            return Err(Error::invalid(
+                "window",
+                grid.phi(0),
+                "a patch inside the window",
+            ));
         }
         let lin: Vec<NodeLinearisation> = (0..n)
             .map(|j| problem.linearisation(&road, j, &state.u[j]))
@@ -294,7 +300,11 @@ impl LateralLinearModel {
         let du = |j: usize, col: usize| -> Vector3<f64> {
             let mut u = Vector3::zeros();
             for (ib, &jb) in active.iter().enumerate() {
-                let q = Vector3::new(dq[(3 * ib, col)], dq[(3 * ib + 1, col)], dq[(3 * ib + 2, col)]);
+                let q = Vector3::new(
+                    dq[(3 * ib, col)],
+                    dq[(3 * ib + 1, col)],
+                    dq[(3 * ib + 2, col)],
+                );
                 u += problem.kernel.block(j, jb) * q;
             }
             u
@@ -352,10 +362,8 @@ impl LateralLinearModel {
                     };
                     (-x, -d)
                 };
-                let (x, z): (Vec<f64>, Vec<f64>) = active
-                    .iter()
-                    .map(|&j| tip_change(grid.phi(j), 0.0))
-                    .unzip();
+                let (x, z): (Vec<f64>, Vec<f64>) =
+                    active.iter().map(|&j| tip_change(grid.phi(j), 0.0)).unzip();
                 PatchChange {
                     n: n_ch,
                     x,
@@ -471,8 +479,8 @@ impl LateralLinearModel {
         // --- mean ---
         let t0 = &self.orders[0];
         let l0 = t0.contact_matrix(scale).map(|z| z.re);
-        let mut s0 = (t0.ply * C64::new(scale * a0, 0.0) + t0.con * C64::new(scale * g0, 0.0))
-            .map(|z| z.re);
+        let mut s0 =
+            (t0.ply * C64::new(scale * a0, 0.0) + t0.con * C64::new(scale * g0, 0.0)).map(|z| z.re);
         s0[1] += (t0.ply_n * a0 + t0.con_n * g0).re;
         let p_static = if held {
             Vector3::zeros()
@@ -596,10 +604,12 @@ impl LateralLinearModel {
                 }
                 let spring = |i: usize| p[i] * C64::new(kb[i], nu_k * cb[i]);
                 let fy = spring(0);
-                let mut mx =
-                    spring(1) + p[0] * fs_mean[1] + fs[1] * p_mean[0] - x[1] * fy0 - fy * ib.mean[1];
-                let mut mz =
-                    spring(2) - x[0] * fy0 - fy * ib.mean[0] + p[0] * fs_mean[0] + fs[0] * p_mean[0];
+                let mut mx = spring(1) + p[0] * fs_mean[1] + fs[1] * p_mean[0]
+                    - x[1] * fy0
+                    - fy * ib.mean[1];
+                let mut mz = spring(2) - x[0] * fy0 - fy * ib.mean[0]
+                    + p[0] * fs_mean[0]
+                    + fs[0] * p_mean[0];
                 if k == 1 && nu.counterbalance == Counterbalance::TwoPlane {
                     mx -= couple[1];
                     mz -= couple[2];
@@ -763,7 +773,10 @@ fn order_terms(
         // the trailing edge
         let edge = sigma * kappa / dphi * ch.phi_x;
         let we = Vector3::new(1.0, -patch.z_x, patch.x_x);
-        let (ax, bx) = (x_e - patch.x_x, (x_e * x_e - patch.x_x * patch.x_x) / (2.0 * r0));
+        let (ax, bx) = (
+            x_e - patch.x_x,
+            (x_e * x_e - patch.x_x * patch.x_x) / (2.0 * r0),
+        );
         out[0][0] += we.map(|v| C64::new(v * edge * ax, 0.0));
         out[1][0] -= we.map(|v| C64::new(v * edge * bx, 0.0));
         for (u, per) in out.iter().enumerate() {
@@ -827,12 +840,15 @@ impl LateralExpansion {
                     LateralLinearModel::new(&setup, n_orders)?,
                 ))
             },
-            |m: &mut (LinearModel, LateralLinearModel), a, o: &(LinearModel, LateralLinearModel)| {
+            |m: &mut (LinearModel, LateralLinearModel),
+             a,
+             o: &(LinearModel, LateralLinearModel)| {
                 m.0.add_scaled(a, &o.0);
                 m.1.add_scaled(a, &o.1);
             },
         )?;
-        let (lat_derivatives, in_derivatives) = derivatives.into_iter().map(|(a, b)| (b, a)).unzip();
+        let (lat_derivatives, in_derivatives) =
+            derivatives.into_iter().map(|(a, b)| (b, a)).unzip();
         Ok(LateralExpansion {
             inplane: Expansion {
                 base: base.0,
