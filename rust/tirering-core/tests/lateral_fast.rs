@@ -680,14 +680,13 @@ fn belt_relaxes_a_varying_source_like_the_stepped_reference() {
                 "{kmh} {i} mean {} {mean}",
                 f.0
             );
-            for k in 0..2 {
-                let (a, b) = (f.1[k], h[k]);
+            for (a, b) in f.1.iter().zip(&h) {
                 let za = C64::from_polar(a.amplitude, -a.phase);
                 let zb = C64::from_polar(b.amplitude, -b.phase);
                 assert!(
                     (za - zb).norm() < 2e-4 * scale,
                     "{kmh} {i} H{} {a:?} {b:?}",
-                    k + 1
+                    a.order
                 );
             }
         }

@@ -64,6 +64,7 @@ use crate::contact::bordered::NodeLinearisation;
 use crate::error::{Error, Result};
 use crate::lateral::belt::LateralBelt;
 use crate::linalg::Lu;
+use crate::machine::Machine;
 use crate::nonuniformity::{
     Counterbalance, Fourier, NonUniformity, unbalance_couple, unbalance_phasor,
 };
@@ -455,6 +456,24 @@ impl LateralLinearModel {
         held: bool,
     ) -> Result<LateralResponse> {
         nu.lateral.validate()?;
+        let machine = Machine {
+            steer: self.alignment.0,
+            camber: self.alignment.1,
+            ..Machine::FLAT
+        };
+        if !crate::lateral::has_sources(nu, &machine) {
+            // nothing out of plane: no lateral work
+            let zero = |k: usize| harmonic(k, C64::new(0.0, 0.0));
+            let none = || (0.0, (1..=self.n_orders()).map(zero).collect::<Vec<_>>());
+            return Ok(LateralResponse {
+                fy: none(),
+                mx: none(),
+                mz: none(),
+                peak_to_peak: [0.0; 3],
+                belt_mean: Vector3::zeros(),
+                belt_phasors: vec![Vector3::zeros(); self.n_orders()],
+            });
+        }
         let sigma = self.omega.signum();
         let w = self.omega.abs();
         let (m_a, theta_a, r_ua) = nu.unbalance_terms(self.effective_radius);
