@@ -52,6 +52,14 @@
 //! linearised about the means; a two-plane counterbalance takes the couple unbalance's
 //! moments off the spindle.
 //!
+//! **Order of the approximation.** Linear in the varying sources about the static
+//! state with the constant ones on (so constant ply steer or conicity times an
+//! in-plane harmonic is kept, a product of two harmonic sources is not: e.g. a 5 %
+//! e_y under a belt answer of its own moves the mean by ~0.3 % of itself at 120 km/h).
+//! Material angles are those of the in-plane fast solver (without the static windup
+//! theta_b0 that the time stepping adds, a phase of k theta_b0 ~ 4e-3 rad on every
+//! source alike).
+//!
 //! Every per-order quantity is built once per (setup, orders); a response is a 3 x 3
 //! complex solve per order.
 
