@@ -68,7 +68,7 @@ use std::f64::consts::PI;
 use nalgebra::{Complex, DMatrix, Matrix3, RowVector3, SMatrix, Vector3};
 
 use crate::contact::Road;
-use crate::contact::bordered::NodeLinearisation;
+use crate::contact::tread::NodeLinearisation;
 use crate::error::{Error, Result};
 use crate::lateral::belt::LateralBelt;
 use crate::linalg::Lu;
