@@ -84,8 +84,9 @@ def test_binding_input_errors_carry_parameter_value_allowed(tire, call, paramete
 
 
 FIELDS = list(tr.FIELD_DOCS)
-# SPEC §8 (zeta_* covers the lateral ones) and §13 (k_tread_y = 0: no lateral tread)
-MAY_BE_ZERO = {"c_u", "c_v", "EI", "p0", "k_u", "k_v", "k_tread_y"} | {
+# SPEC §8 (zeta_* covers the lateral ones), §11 (tread_softening = 0: the linear tread)
+# and §13 (k_tread_y = 0: no lateral tread)
+MAY_BE_ZERO = {"c_u", "c_v", "EI", "p0", "k_u", "k_v", "k_tread_y", "tread_softening"} | {
     "zeta_bx",
     "zeta_bz",
     "zeta_bt",

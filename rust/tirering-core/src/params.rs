@@ -88,8 +88,6 @@ tire_fields! {
     k_tread_n: "k_tread_n", "N/m^2", false;
     /// Tread tangential stiffness per unit circumferential length k'_G (N/m^2).
     k_tread_t: "k_tread_t", "N/m^2", false;
-    /// Softening of the normal tread law with compression c, F = k'_E c / (1 + s c/h0) (-; 0: linear).
-    tread_softening: "tread_softening", "-", true;
     /// Rigid ring (belt) mass (kg).
     m_b: "m_b", "kg", false;
     /// Rim–belt horizontal spring (N/m).
@@ -108,6 +106,8 @@ tire_fields! {
     zeta_bt: "zeta_bt", "-", true;
     /// Rim radius where a counterbalance sits (m).
     r_c: "R_c", "m", false;
+    /// Softening of the normal tread law with compression c, F = k'_E c / (1 + s c/h0) (-; 0: linear).
+    tread_softening: "tread_softening", "-", true;
     /// Lateral tread (brush) stiffness per unit circumferential length k'_Y (N/m^2); SPEC §13 [C] 1.0e7: a cornering stiffness of about 15 F_z/rad at 4 kN, belt free.
     k_tread_y: "k_tread_y", "N/m^2", true;
     /// Rim–belt lateral spring (N/m); SPEC §13 [C] m_b (2 pi 41.5 Hz)^2, MF-Swift FREQ_LAT of a 205/60R15 on the paper's belt.
@@ -380,7 +380,6 @@ mod tests {
             &mut t.h0,
             &mut t.k_tread_n,
             &mut t.k_tread_t,
-            &mut t.tread_softening,
             &mut t.m_b,
             &mut t.k_bx,
             &mut t.k_bz,
@@ -390,6 +389,7 @@ mod tests {
             &mut t.zeta_bz,
             &mut t.zeta_bt,
             &mut t.r_c,
+            &mut t.tread_softening,
             &mut t.k_tread_y,
             &mut t.k_by,
             &mut t.k_bgamma,
