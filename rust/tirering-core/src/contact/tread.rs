@@ -594,7 +594,7 @@ mod tests {
                 moment: true,
                 softening,
             };
-            let (phi, x_tip, depth, radius) = (0.05, 0.0165, 0.318, 0.32);
+            let (phi, x_tip, depth, radius) = (0.05, 0.0165, 0.3185, 0.32);
             let u = Vector3::new(-3e-3, 1e-4, 2e-3);
             let f = node_forces(phi, x_tip, depth, radius, &u, &spring);
             assert!(f.u_s < spring.h_local, "compressed");
