@@ -10,6 +10,7 @@ exclude_docs: |
 nav:
   - Home: index.md
   - Model: model.md
+  - Out of plane (lateral): lateral.md
   - The paper, claim by claim: paper.md
   - Your own tire: tire.md
   - Identification and forecast: identify.md
